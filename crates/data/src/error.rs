@@ -1,0 +1,103 @@
+//! Errors that name the file, the record or line, and what is wrong.
+
+use std::path::{Path, PathBuf};
+
+/// Every failure of the data stage. Each variant carries the path it concerns, so a message read
+/// by a user always says which file to look at.
+#[derive(Debug, thiserror::Error)]
+pub enum DataError {
+    /// The operating system refused a read or write.
+    #[error("{path}: {source}")]
+    Io {
+        /// File or folder concerned.
+        path: PathBuf,
+        /// Underlying error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A mandatory file is absent.
+    #[error("{path}: missing mandatory file ({what})")]
+    Missing {
+        /// Path that was expected.
+        path: PathBuf,
+        /// What the file should have held.
+        what: String,
+    },
+    /// A binary record (0-based index) is invalid.
+    #[error("{path}: record {record}: {msg}")]
+    Record {
+        /// File concerned.
+        path: PathBuf,
+        /// 0-based record index.
+        record: usize,
+        /// What is wrong.
+        msg: String,
+    },
+    /// A text line (1-based, counting the header) is invalid.
+    #[error("{path}: line {line}: {msg}")]
+    Line {
+        /// File concerned.
+        path: PathBuf,
+        /// 1-based line number as an editor shows it.
+        line: usize,
+        /// What is wrong.
+        msg: String,
+    },
+    /// The file as a whole is invalid (wrong size, bad JSON structure, missing column...).
+    #[error("{path}: {msg}")]
+    File {
+        /// File concerned.
+        path: PathBuf,
+        /// What is wrong.
+        msg: String,
+    },
+}
+
+/// Result alias of the data stage.
+pub type Result<T> = std::result::Result<T, DataError>;
+
+impl DataError {
+    /// Wraps an I/O error with its path.
+    pub fn io(path: impl AsRef<Path>, source: std::io::Error) -> Self {
+        DataError::Io { path: path.as_ref().to_path_buf(), source }
+    }
+    /// A problem with a whole file.
+    pub fn file(path: impl AsRef<Path>, msg: impl Into<String>) -> Self {
+        DataError::File { path: path.as_ref().to_path_buf(), msg: msg.into() }
+    }
+    /// A problem with one text line (1-based).
+    pub fn line(path: impl AsRef<Path>, line: usize, msg: impl Into<String>) -> Self {
+        DataError::Line { path: path.as_ref().to_path_buf(), line, msg: msg.into() }
+    }
+    /// A problem with one binary record (0-based).
+    pub fn record(path: impl AsRef<Path>, record: usize, msg: impl Into<String>) -> Self {
+        DataError::Record { path: path.as_ref().to_path_buf(), record, msg: msg.into() }
+    }
+    /// A mandatory file is absent.
+    pub fn missing(path: impl AsRef<Path>, what: impl Into<String>) -> Self {
+        DataError::Missing { path: path.as_ref().to_path_buf(), what: what.into() }
+    }
+}
+
+/// Checks that timestamps are strictly increasing, one at a time, so streams can be validated
+/// while they are read.
+#[derive(Debug, Default, Clone)]
+pub struct MonotonicCheck {
+    last: Option<i64>,
+}
+
+impl MonotonicCheck {
+    /// Returns a message if `t` does not come strictly after the previous timestamp.
+    pub fn check(&mut self, t: i64) -> std::result::Result<(), String> {
+        if let Some(prev) = self.last {
+            if t == prev {
+                return Err(format!("duplicated timestamp {t} ns"));
+            }
+            if t < prev {
+                return Err(format!("non-monotonic timestamp {t} ns after {prev} ns"));
+            }
+        }
+        self.last = Some(t);
+        Ok(())
+    }
+}

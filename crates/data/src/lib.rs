@@ -1,0 +1,17 @@
+//! gazenav data stage: the GazeNav recording model and format, synchronisation to a fixed rate,
+//! training samples, and importers for Pupil Labs Neon, position logs and COCO instance masks.
+//!
+//! Every error names the file and the record or line it concerns ([`DataError`]).
+
+pub mod camera;
+pub mod error;
+pub mod format;
+pub mod rle;
+pub mod types;
+pub mod video;
+
+pub use camera::Camera;
+pub use error::{DataError, Result};
+pub use format::{open_dataset, Recording, RecordingWriter};
+pub use rle::Rle;
+pub use types::*;

@@ -1,0 +1,1 @@
+//! gazenav train stage.
