@@ -13,7 +13,9 @@ pub fn shared_data(rel: &str) -> PathBuf {
         return p;
     }
     let crate_dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    for anc in crate_dir.ancestors() {
+    // Also try the resolved path, for a crate reached through a symbolic link.
+    let resolved = crate_dir.canonicalize().unwrap_or_else(|_| crate_dir.clone());
+    for anc in crate_dir.ancestors().chain(resolved.ancestors()) {
         let p = anc.join("shared").join("data").join(rel);
         if p.exists() {
             return p;

@@ -1,0 +1,63 @@
+//! gazenav trajectory stage: pedestrian trajectory prediction and the ETH/UCY benchmark.
+//!
+//! - [`ethucy`]: the Social-GAN split of ETH/UCY, its loader and Social-GAN's 8 + 12 windows;
+//! - [`predict`]: the [`Predictor`] trait with constant-velocity and linear baselines;
+//! - [`bench`]: ADE/FDE and the leave-one-scene-out benchmark.
+//!
+//! [`eval_baseline`] is what `gazenav traj eval --model {cv,linear}` runs.
+
+pub mod bench;
+pub mod ethucy;
+pub mod predict;
+
+use std::path::{Path, PathBuf};
+
+pub use bench::{benchmark, benchmark_with, AdeFde, BenchmarkResult, FoldResult};
+pub use ethucy::{EthUcyError, Window, WindowConfig, SCENES};
+pub use predict::{ConstantVelocity, Linear, Predictor};
+
+/// The baseline predictors by their command-line names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Baseline {
+    /// [`ConstantVelocity`] (`cv`).
+    Cv,
+    /// [`Linear`] (`linear`).
+    Linear,
+}
+
+impl Baseline {
+    /// A fresh predictor.
+    pub fn predictor(&self) -> Box<dyn Predictor> {
+        match self {
+            Baseline::Cv => Box::new(ConstantVelocity),
+            Baseline::Linear => Box::new(Linear),
+        }
+    }
+}
+
+/// The folds named by `fold`: one scene, or all five for `"all"`.
+pub fn folds_for(fold: &str) -> Result<Vec<&'static str>, EthUcyError> {
+    if fold == "all" {
+        return Ok(SCENES.to_vec());
+    }
+    SCENES.iter().find(|s| **s == fold).map(|s| vec![*s]).ok_or_else(|| EthUcyError::UnknownScene(fold.to_string()))
+}
+
+/// `gazenav traj eval --model {cv,linear}`: the baseline on the test split of the given folds.
+pub fn eval_baseline(data: &Path, model: Baseline, fold: &str) -> Result<BenchmarkResult, EthUcyError> {
+    let folds = folds_for(fold)?;
+    benchmark(data, &folds, model.predictor().as_mut())
+}
+
+/// Finds `shared/data/<rel>` for tests and tools: `$GAZENAV_SHARED_DATA/<rel>` if that variable
+/// is set, else the first ancestor of `start` (or of its resolved path) holding `shared/data/<rel>` (the project is checked
+/// out beside `shared/`, so from a crate directory this is `../../../shared/data/<rel>`).
+pub fn find_shared_data(start: &Path, rel: &str) -> Option<PathBuf> {
+    if let Some(root) = std::env::var_os("GAZENAV_SHARED_DATA") {
+        let p = PathBuf::from(root).join(rel);
+        return p.exists().then_some(p);
+    }
+    let search = |s: &Path| s.ancestors().map(|a| a.join("shared").join("data").join(rel)).find(|p| p.exists());
+    // Also try the resolved path, for crates reached through a symbolic link.
+    search(start).or_else(|| start.canonicalize().ok().and_then(|c| search(&c)))
+}
