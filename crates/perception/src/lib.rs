@@ -9,6 +9,8 @@
 //! The functions [`track_file`] and [`metrics::evaluate_files`] are what the `gazenav track` and
 //! `gazenav track-eval` commands run.
 
+#![warn(missing_docs)]
+
 pub mod assignment;
 pub mod bbox;
 pub mod mask;

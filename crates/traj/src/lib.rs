@@ -6,6 +6,8 @@
 //!
 //! [`eval_baseline`] is what `gazenav traj eval --model {cv,linear}` runs.
 
+#![warn(missing_docs)]
+
 pub mod bench;
 pub mod ethucy;
 pub mod predict;
