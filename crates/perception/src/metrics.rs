@@ -361,3 +361,30 @@ pub fn evaluate_files(
     let h = crate::mot::read_results(hyp)?;
     Ok(evaluate_rows(&g, &h, 0.5).summary())
 }
+
+/// A human-readable one-sequence report (what `gazenav track-eval` prints without `--json`).
+pub fn render_summary(s: &MotSummary) -> String {
+    format!(
+        "MOTA {:.4}  MOTP {:.4} (mean 1-IoU)  IDF1 {:.4}  IDP {:.4}  IDR {:.4}\n\
+         Rcll {:.4}  Prcn {:.4}  GT {}  MT {}  PT {}  ML {}\n\
+         FP {}  FN {}  IDs {}  FM {}  (objects {}, hypotheses {}, frames {})\n",
+        s.mota,
+        s.motp,
+        s.idf1,
+        s.idp,
+        s.idr,
+        s.recall,
+        s.precision,
+        s.num_unique_objects,
+        s.mostly_tracked,
+        s.partially_tracked,
+        s.mostly_lost,
+        s.num_false_positives,
+        s.num_misses,
+        s.num_switches,
+        s.num_fragmentations,
+        s.num_objects,
+        s.num_predictions,
+        s.num_frames
+    )
+}

@@ -106,3 +106,13 @@ pub fn benchmark(data: &Path, folds: &[&str], predictor: &mut dyn Predictor) -> 
     let mean = AdeFde { ade: out.iter().map(|f| f.ade).sum::<f64>() / k, fde: out.iter().map(|f| f.fde).sum::<f64>() / k };
     Ok(BenchmarkResult { folds: out, mean })
 }
+
+/// A human-readable table (what `gazenav traj eval` prints without `--json`).
+pub fn render_table(model: &str, r: &BenchmarkResult) -> String {
+    let mut s = format!("{model}: ADE / FDE in metres (8 observed -> 12 predicted steps, 0.4 s)\n");
+    for f in &r.folds {
+        s += &format!("  {:<6} {:.3} / {:.3}  ({} windows, {} trajectories)\n", f.name, f.ade, f.fde, f.windows, f.trajectories);
+    }
+    s += &format!("  {:<6} {:.3} / {:.3}\n", "mean", r.mean.ade, r.mean.fde);
+    s
+}

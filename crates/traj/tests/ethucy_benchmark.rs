@@ -53,3 +53,16 @@ fn linear_baseline_runs_on_all_folds() {
     }
     println!("linear mean: ADE {:.4} FDE {:.4}", r.mean.ade, r.mean.fde);
 }
+
+#[test]
+fn command_logic_single_fold_and_bad_fold() {
+    use gazenav_traj::{eval_baseline, Baseline};
+    let r = eval_baseline(&data(), Baseline::Cv, "hotel").unwrap();
+    assert_eq!(r.folds.len(), 1);
+    assert_eq!(r.folds[0].name, "hotel");
+    assert_eq!(r.mean.ade, r.folds[0].ade);
+    let e = eval_baseline(&data(), Baseline::Linear, "mars").unwrap_err().to_string();
+    assert!(e.contains("unknown scene \"mars\""), "{e}");
+    let e = eval_baseline("/nonexistent".as_ref(), Baseline::Cv, "eth").unwrap_err().to_string();
+    assert!(e.starts_with("/nonexistent/eth/test: cannot read"), "{e}");
+}
