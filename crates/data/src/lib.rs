@@ -6,7 +6,11 @@
 pub mod camera;
 pub mod error;
 pub mod format;
+pub mod import;
 pub mod rle;
+pub mod samples;
+pub mod sync;
+pub mod summary;
 pub mod types;
 pub mod video;
 

@@ -84,3 +84,17 @@ pub fn decode_frame(path: &Path, index: u32) -> Result<image::RgbImage> {
     })?;
     found.ok_or_else(|| DataError::file(path, format!("video has no frame {index}")))
 }
+
+/// Number of video packets (= frames for H.264 in MP4) without decoding, via `ffprobe`.
+pub fn count_packets(path: &Path) -> Result<u32> {
+    let out = Command::new("ffprobe")
+        .args(["-v", "error", "-select_streams", "v:0", "-count_packets", "-show_entries", "stream=nb_read_packets", "-of", "csv=p=0"])
+        .arg(path)
+        .output()
+        .map_err(|e| DataError::file(path, format!("cannot run ffprobe (install ffmpeg): {e}")))?;
+    if !out.status.success() {
+        return Err(DataError::file(path, format!("ffprobe failed: {}", String::from_utf8_lossy(&out.stderr).trim())));
+    }
+    let s = String::from_utf8_lossy(&out.stdout);
+    s.trim().trim_end_matches(',').parse().map_err(|_| DataError::file(path, format!("ffprobe gave no packet count ({s:?})")))
+}

@@ -1,0 +1,122 @@
+//! Walker position logs (UWB or any tracker) as CSV with a column mapping and a clock offset.
+
+use super::columns::ColumnCsv;
+use crate::error::{DataError, MonotonicCheck, Result};
+use crate::format::RecordingWriter;
+use crate::types::Position;
+use std::path::PathBuf;
+
+/// Unit of the time column of a position log.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TimeUnit {
+    /// Nanoseconds.
+    Ns,
+    /// Microseconds.
+    Us,
+    /// Milliseconds.
+    Ms,
+    /// Seconds (may be fractional).
+    S,
+}
+
+impl TimeUnit {
+    fn ns_per_unit(self) -> f64 {
+        match self {
+            TimeUnit::Ns => 1.0,
+            TimeUnit::Us => 1e3,
+            TimeUnit::Ms => 1e6,
+            TimeUnit::S => 1e9,
+        }
+    }
+}
+
+impl std::str::FromStr for TimeUnit {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        Ok(match s {
+            "ns" => TimeUnit::Ns,
+            "us" => TimeUnit::Us,
+            "ms" => TimeUnit::Ms,
+            "s" => TimeUnit::S,
+            _ => return Err(format!("unknown time unit {s:?} (ns, us, ms, s)")),
+        })
+    }
+}
+
+/// How to read a position log.
+#[derive(Debug, Clone)]
+pub struct PositionsCsv {
+    /// The CSV file.
+    pub path: PathBuf,
+    /// Time column (None: try `t_ns`, `timestamp [ns]`, `timestamp`, `time`, `t`).
+    pub t_col: Option<String>,
+    /// x column (None: `x_m`, `x`).
+    pub x_col: Option<String>,
+    /// y column (None: `y_m`, `y`).
+    pub y_col: Option<String>,
+    /// Unit of the time column.
+    pub unit: TimeUnit,
+    /// Added to every converted timestamp to bring it onto the gaze clock, ns.
+    pub clock_offset_ns: i64,
+    /// Multiplies coordinates into metres (e.g. 0.001 for millimetres).
+    pub scale: f64,
+}
+
+impl PositionsCsv {
+    /// Default mapping for `path`: auto-detected columns, ns, no offset, metres.
+    pub fn new(path: impl Into<PathBuf>) -> Self {
+        PositionsCsv { path: path.into(), t_col: None, x_col: None, y_col: None, unit: TimeUnit::Ns, clock_offset_ns: 0, scale: 1.0 }
+    }
+
+    /// Applies a mapping such as `t=time,x=pos_x,y=pos_y`.
+    pub fn with_mapping(mut self, mapping: &str) -> std::result::Result<Self, String> {
+        for part in mapping.split(',').filter(|p| !p.trim().is_empty()) {
+            let (k, v) = part.split_once('=').ok_or_else(|| format!("column mapping {part:?}: expected key=column"))?;
+            let v = Some(v.trim().to_string());
+            match k.trim() {
+                "t" => self.t_col = v,
+                "x" => self.x_col = v,
+                "y" => self.y_col = v,
+                other => return Err(format!("column mapping: unknown key {other:?} (t, x, y)")),
+            }
+        }
+        Ok(self)
+    }
+
+    fn col(c: &ColumnCsv, given: &Option<String>, defaults: &[&str]) -> Result<usize> {
+        match given {
+            Some(n) => c.require(&[n.as_str()]),
+            None => c.require(defaults),
+        }
+    }
+
+    /// Reads every position, converted to ns on the gaze clock and metres.
+    pub fn for_each(&self, mut f: impl FnMut(Position) -> Result<()>) -> Result<usize> {
+        let mut c = ColumnCsv::open(&self.path)?;
+        let t = Self::col(&c, &self.t_col, &["t_ns", "timestamp [ns]", "timestamp", "time", "t"])?;
+        let x = Self::col(&c, &self.x_col, &["x_m", "x [m]", "x"])?;
+        let y = Self::col(&c, &self.y_col, &["y_m", "y [m]", "y"])?;
+        let mut order = MonotonicCheck::default();
+        let mut n = 0;
+        while c.next_row()? {
+            let t_ns = if self.unit == TimeUnit::Ns {
+                c.parse_ns(t)?
+            } else {
+                (c.parse_finite(t)? * self.unit.ns_per_unit()).round() as i64
+            } + self.clock_offset_ns;
+            order.check(t_ns).map_err(|m| c.error(m))?;
+            let p = Position { t_ns, x_m: c.parse_finite(x)? * self.scale, y_m: c.parse_finite(y)? * self.scale };
+            f(p)?;
+            n += 1;
+        }
+        if n == 0 {
+            return Err(DataError::file(&self.path, "no position rows"));
+        }
+        Ok(n)
+    }
+
+    /// Streams the positions into a recording.
+    pub fn import_into(&self, w: &mut RecordingWriter) -> Result<usize> {
+        self.for_each(|p| w.position(&p))
+    }
+}
