@@ -334,9 +334,13 @@ pub fn iou_distance_matrix(objs: &[&MotRow], hyps: &[&MotRow], max_dist: f64) ->
 /// py-motmetrics' `compare_to_groundtruth(gt, dt, 'iou', distth=max_dist)`: every frame that
 /// appears in either file is evaluated, in increasing order.
 pub fn evaluate_rows(gt: &[MotRow], hyp: &[MotRow], max_dist: f64) -> MotAccumulator {
+    evaluate_rows_into(MotAccumulator::new(), gt, hyp, max_dist)
+}
+
+/// [`evaluate_rows`] into a given (e.g. differently configured) accumulator.
+pub fn evaluate_rows_into(mut acc: MotAccumulator, gt: &[MotRow], hyp: &[MotRow], max_dist: f64) -> MotAccumulator {
     let gtf = crate::mot::group_by_frame(gt);
     let hyf = crate::mot::group_by_frame(hyp);
-    let mut acc = MotAccumulator::new();
     for f in 0..gtf.len().max(hyf.len()) {
         let g: &[&MotRow] = gtf.get(f).map_or(&[], |v| v.as_slice());
         let h: &[&MotRow] = hyf.get(f).map_or(&[], |v| v.as_slice());

@@ -85,3 +85,18 @@ fn sort_matches_python_reference_output() {
     let b = evaluate_rows(&gt, &theirs, 0.5).summary();
     assert_eq!((a.num_switches, a.num_false_positives, a.num_misses), (b.num_switches, b.num_false_positives, b.num_misses));
 }
+
+#[test]
+fn carry_forward_variant_gives_the_same_fixture_values() {
+    // Recent py-motmetrics only carries forward pairs matched in the previous frame; on the
+    // fixture both rules give the README's numbers.
+    use gazenav_perception::metrics::{evaluate_rows_into, MotAccumulator};
+    for seq in ["TUD-Campus", "TUD-Stadtmitte"] {
+        let dir = common::shared_data("mot15").join(seq);
+        let gt = read_ground_truth(dir.join("gt/gt.txt")).unwrap();
+        let hyp = read_results(dir.join("py_motmetrics_hyp/test.txt")).unwrap();
+        let a = evaluate_rows(&gt, &hyp, 0.5).summary();
+        let b = evaluate_rows_into(MotAccumulator::new().with_carry_only_from_previous_frame(true), &gt, &hyp, 0.5).summary();
+        assert_eq!(a, b, "{seq}");
+    }
+}
