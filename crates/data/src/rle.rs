@@ -228,8 +228,8 @@ mod tests {
         let rle = Rle::encode(&m, w, h);
         // Column-major: col0 = 000, col1 = 110, col2 = 110, col3 = 000 → runs 3,2,1,2,4.
         assert_eq!(rle.counts, vec![3, 2, 1, 2, 4]);
-        // pycocotools.mask.encode of this mask gives b'32129' ... computed by hand:
-        // 3→'3', 2→'2', 1→'1', 2-2=0→'0', 4-1=3→'3'.
+        // By hand: 3→'3', 2→'2', 1→'1', 2−2=0→'0', 4−1=3→'3'; pycocotools.mask.encode of the
+        // same mask gives b'32103' (checked with pycocotools 2.0).
         assert_eq!(rle.to_string_counts(), "32103");
         let back = Rle::from_string_counts("32103", h, w).unwrap();
         assert_eq!(back, rle);
@@ -237,6 +237,24 @@ mod tests {
         assert_eq!(rle.area(), 4);
         assert_eq!(rle.bbox(), Some([1.0, 0.0, 2.0, 2.0]));
         assert!(rle.contains(1, 1) && !rle.contains(1, 2) && !rle.contains(0, 0));
+    }
+
+    /// A disk of radius 4 at (9, 5) plus a 2×3 block at the top-left of a 16×12 image; the
+    /// string, area and box are pycocotools 2.0's output for the same mask.
+    #[test]
+    fn matches_pycocotools_on_a_disk() {
+        let (w, h) = (16u32, 12u32);
+        let mut m = vec![false; (w * h) as usize];
+        for y in 0..h as i32 {
+            for x in 0..w as i32 {
+                m[(y * w as i32 + x) as usize] = (x - 9).pow(2) + (y - 5).pow(2) <= 16 || (y < 3 && x < 2);
+            }
+        }
+        let rle = Rle::encode(&m, w, h);
+        assert_eq!(rle.to_string_counts(), "0390Y1NgN4M2O0O20N101N3Le0");
+        assert_eq!(rle.area(), 55);
+        assert_eq!(rle.bbox(), Some([0.0, 0.0, 14.0, 10.0]));
+        assert_eq!(Rle::from_string_counts("0390Y1NgN4M2O0O20N101N3Le0", h, w).unwrap().decode(), m);
     }
 
     #[test]
