@@ -97,6 +97,8 @@ pub fn linear_sum_assignment(cost: &CostMatrix) -> Result<Vec<(usize, usize)>, A
     Ok(pairs)
 }
 
+// Index loops mirror SciPy's C++ so the port can be checked line by line.
+#[allow(clippy::needless_range_loop)]
 /// Core of the shortest-augmenting-path method for `nr <= nc`; returns the column of every row.
 fn solve(c: &CostMatrix) -> Result<Vec<usize>, AssignmentError> {
     let (nr, nc) = (c.rows, c.cols);

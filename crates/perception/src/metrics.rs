@@ -83,6 +83,7 @@ impl MotAccumulator {
     /// Adds one frame. `dists[i][j]` (row-major, `oids.len() × hids.len()`) is the distance of
     /// object `i` to hypothesis `j`; NaN marks pairs that may not be matched. Frames must be
     /// added in increasing order, each once, and ids must be unique within a frame.
+    #[allow(clippy::needless_range_loop)] // (i, j) index the matrix and the masks alike
     pub fn update(&mut self, frame: u64, oids: &[i64], hids: &[i64], dists: &CostMatrix) {
         assert_eq!((dists.rows, dists.cols), (oids.len(), hids.len()), "distance matrix shape");
         self.num_frames += 1;

@@ -97,6 +97,7 @@ pub struct Association {
 /// `iou` has one row per detection and one column per track. It may hold box IoUs, mask IoUs or
 /// any similarity in `[0, 1]`. NaN entries (degenerate boxes) are treated as 0 in the solver,
 /// where SciPy would refuse the matrix.
+#[allow(clippy::needless_range_loop)] // (i, j) index the matrix and the row/column sums alike
 pub fn associate(iou: &CostMatrix, iou_threshold: f64) -> Association {
     let (nd, nt) = (iou.rows, iou.cols);
     if nt == 0 {

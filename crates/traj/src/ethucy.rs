@@ -195,6 +195,9 @@ fn round4(x: f64) -> f64 {
     (x * 1e4).round_ties_even() / 1e4
 }
 
+/// One pedestrian's id and its `(step in window, position)` points.
+type PedSteps = (f64, Vec<(usize, [f64; 2])>);
+
 /// Social-GAN's windows of one file (see the module documentation).
 pub fn sgan_windows(rows: &[Row], cfg: &WindowConfig) -> Vec<Window> {
     let seq_len = cfg.seq_len();
@@ -218,7 +221,8 @@ pub fn sgan_windows(rows: &[Row], cfg: &WindowConfig) -> Vec<Window> {
             break;
         }
         let win = &frames[start..end];
-        let mut per_ped: BTreeMap<u64, (f64, Vec<(usize, [f64; 2])>)> = BTreeMap::new();
+        // Pedestrian (ordered id key) -> (id, [(step in window, position)]).
+        let mut per_ped: BTreeMap<u64, PedSteps> = BTreeMap::new();
         for (k, (_, rs)) in win.iter().enumerate() {
             for r in rs {
                 per_ped
