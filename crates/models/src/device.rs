@@ -1,0 +1,75 @@
+//! The compute device, chosen at run time by name (`--device flex|cuda[:N]|wgpu`).
+
+use burn::tensor::Device;
+
+/// A device a command can run on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DeviceChoice {
+    /// Burn's pure-Rust CPU backend (always built).
+    Flex,
+    /// An NVIDIA GPU by index (feature `cuda`).
+    Cuda(usize),
+    /// The default WebGPU adapter (feature `wgpu`).
+    Wgpu,
+}
+
+impl std::str::FromStr for DeviceChoice {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "flex" | "cpu" => Ok(DeviceChoice::Flex),
+            "wgpu" => Ok(DeviceChoice::Wgpu),
+            "cuda" => Ok(DeviceChoice::Cuda(0)),
+            _ => match s.strip_prefix("cuda:").and_then(|i| i.parse().ok()) {
+                Some(i) => Ok(DeviceChoice::Cuda(i)),
+                None => Err(format!("unknown device {s:?} (flex, cuda[:N], wgpu)")),
+            },
+        }
+    }
+}
+
+impl DeviceChoice {
+    /// The Burn device, or an error naming the cargo feature this build lacks.
+    pub fn device(self) -> Result<Device, String> {
+        match self {
+            DeviceChoice::Flex => Ok(Device::flex()),
+            #[cfg(feature = "cuda")]
+            DeviceChoice::Cuda(i) => Ok(Device::cuda(i)),
+            #[cfg(not(feature = "cuda"))]
+            DeviceChoice::Cuda(_) => Err("this gazenav was built without the `cuda` feature".into()),
+            #[cfg(feature = "wgpu")]
+            DeviceChoice::Wgpu => Ok(Device::wgpu(Default::default())),
+            #[cfg(not(feature = "wgpu"))]
+            DeviceChoice::Wgpu => Err("this gazenav was built without the `wgpu` feature".into()),
+        }
+    }
+
+    /// The same device with automatic differentiation, for training.
+    pub fn training_device(self) -> Result<Device, String> {
+        self.device().map(|d| d.autodiff())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use burn::tensor::Tensor;
+
+    #[test]
+    fn parses_names() {
+        assert_eq!("flex".parse::<DeviceChoice>(), Ok(DeviceChoice::Flex));
+        assert_eq!("cuda:1".parse::<DeviceChoice>(), Ok(DeviceChoice::Cuda(1)));
+        assert!("tpu".parse::<DeviceChoice>().is_err());
+    }
+
+    /// d/dx Σ x² = 2x on the training device: the autodiff backend is wired in.
+    #[test]
+    fn flex_autodiff_gradient() {
+        let dev = DeviceChoice::Flex.training_device().unwrap();
+        let x = Tensor::<1>::from_floats([1.0, -2.0, 3.0], &dev).require_grad();
+        let y = (x.clone() * x.clone()).sum();
+        let grads = y.backward();
+        let g = x.grad(&grads).unwrap().into_data().try_to_vec::<f32>().unwrap();
+        assert_eq!(g, vec![2.0, -4.0, 6.0]);
+    }
+}
