@@ -1,0 +1,60 @@
+//! Agreement with Neon's own fixation detector on the real demo recording.
+
+use gazenav_gaze::{detect_file, read_camera, stats::cohen_kappa, Label, Method, Params, Projection};
+use std::path::PathBuf;
+
+/// Finds `shared/data/gaze/neon_demo_recording_csv` from the crate directory (tests run there) or
+/// from the workspace root; None if the shared data is not present.
+fn neon_demo() -> Option<PathBuf> {
+    let mut dir = std::env::current_dir().ok()?;
+    for _ in 0..5 {
+        let p = dir.join("shared/data/gaze/neon_demo_recording_csv");
+        if p.join("gaze.csv").exists() {
+            return Some(p);
+        }
+        let p = dir.join("../shared/data/gaze/neon_demo_recording_csv");
+        if p.join("gaze.csv").exists() {
+            return Some(p);
+        }
+        dir = dir.parent()?.to_path_buf();
+    }
+    None
+}
+
+/// Reference labels: Neon's fixation id column of gaze.csv (sample inside a Neon fixation).
+fn neon_reference(dir: &std::path::Path) -> Vec<bool> {
+    let text = std::fs::read_to_string(dir.join("gaze.csv")).unwrap();
+    text.lines().skip(1).filter(|l| !l.trim().is_empty()).map(|l| !l.split(',').nth(4).unwrap_or("").trim().is_empty()).collect()
+}
+
+fn kappa(method: Method, dispersion_deg: f64) -> f64 {
+    let dir = neon_demo().expect("shared data: ../shared/data/gaze/neon_demo_recording_csv not found");
+    let cam = read_camera(dir.join("scene_camera.json")).unwrap();
+    let mut ours = vec![];
+    let params = Params { method, dispersion_threshold_deg: dispersion_deg, ..Params::default() };
+    let (events, noise) = detect_file(&dir.join("gaze.csv"), Projection::Camera(cam), params, |l| ours.push(l.label == Label::Fixation)).unwrap();
+    eprintln!("noise {noise:?}");
+    let reference = neon_reference(&dir);
+    assert_eq!(ours.len(), reference.len());
+    let k = cohen_kappa(&ours, &reference);
+    let nfix = events.iter().filter(|e| e.kind == gazenav_data::EventKind::Fixation).count();
+    let nsac = events.iter().filter(|e| e.kind == gazenav_data::EventKind::Saccade).count();
+    eprintln!("{method:?} (I-DT dispersion {dispersion_deg}°): kappa {k:.3}, {nfix} fixations, {nsac} saccades (Neon: 23, 22)");
+    k
+}
+
+#[test]
+fn ivt_agrees_with_neon_fixations() {
+    let k = kappa(Method::Ivt, 1.0);
+    assert!(k >= 0.70, "I-VT kappa {k}");
+}
+
+/// I-DT has no head-motion or noise adaptation: on walking data its 1° default finds few
+/// fixations. The figures are printed for docs/gaze.md; the test checks they are computed.
+#[test]
+fn idt_kappa_is_reported() {
+    for d in [1.0, 2.0, 3.0] {
+        let k = kappa(Method::Idt, d);
+        assert!(k.is_finite() && k > -1.0 && k <= 1.0, "I-DT kappa {k}");
+    }
+}
