@@ -4,17 +4,22 @@
 //! * [`angles`], [`velocity`], [`detect`]: eye-movement events (I-VT, I-DT) on undistorted gaze
 //!   directions, streaming;
 //! * [`stats`]: Cohen's κ, Mann–Whitney U, summary statistics;
-//! * [`table1`], [`coupling`]: the GazeNav paper's Table 1 and Fig. 4 on any dataset;
+//! * [`view`], [`table1`], [`coupling`]: the GazeNav paper's Table 1 and Fig. 4 on any dataset;
 //! * [`saliency`]: gaze heatmaps, sliding-window gaze maps and the MIT saliency benchmark metrics.
 //!
 //! See `docs/gaze.md` for the definitions, defaults and measured figures.
 
 pub mod angles;
+pub mod coupling;
 pub mod detect;
+pub mod saliency;
 pub mod samples;
 pub mod stats;
+pub mod table1;
 pub mod velocity;
+pub mod view;
 
 pub use angles::{Angles, Projection};
 pub use detect::{detect, detect_file, estimate_noise, label_samples, Detector, EventBuilder, Label, Labelled, Method, Noise, Params, Threshold};
 pub use samples::{read_camera, Sample, SampleReader};
+pub use view::RecordingView;
