@@ -5,6 +5,8 @@ use clap::{Parser, Subcommand};
 
 mod cmd_data;
 // [helper-mods] one `mod cmd_x;` line per command module, added below this line.
+mod cmd_track;
+mod cmd_traj;
 
 /// Learning human-like robot navigation in crowds from egocentric video, eye gaze and walking
 /// trajectories.
@@ -23,15 +25,33 @@ enum Command {
     /// Summarise every recording of a dataset: duration, frames, gaze, events, gaps, intrinsics.
     Inspect(cmd_data::InspectArgs),
     // [helper-variants] command variants, added below this line.
+    /// Track people in MOTChallenge detections with SORT.
+    Track(cmd_track::TrackArgs),
+    /// CLEAR-MOT and identity metrics (py-motmetrics) of tracker output against ground truth.
+    TrackEval(cmd_track::TrackEvalArgs),
+    /// Trajectory prediction on ETH/UCY.
+    Traj(cmd_traj::TrajArgs),
 }
 
-fn main() -> anyhow::Result<()> {
+fn main() {
     env_logger_init();
     let cli = Cli::parse();
+    // Print the error chain on one line ("context: cause"), without a backtrace: messages name
+    // the file and line, which is what a user needs.
+    if let Err(e) = run(cli) {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Import(c) => cmd_data::import(c),
         Command::Inspect(a) => cmd_data::inspect(a),
         // [helper-arms] match arms, added below this line.
+        Command::Track(a) => cmd_track::run(a),
+        Command::TrackEval(a) => cmd_track::run_eval(a),
+        Command::Traj(a) => cmd_traj::run(a),
     }
 }
 
