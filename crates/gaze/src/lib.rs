@@ -5,6 +5,7 @@
 //!   directions, streaming;
 //! * [`stats`]: Cohen's κ, Mann–Whitney U, summary statistics;
 //! * [`view`], [`table1`], [`coupling`]: the GazeNav paper's Table 1 and Fig. 4 on any dataset;
+//! * [`output`], [`report`]: atomic label/event files and the `gazenav analyze` report;
 //! * [`saliency`]: gaze heatmaps, sliding-window gaze maps and the MIT saliency benchmark metrics.
 //!
 //! See `docs/gaze.md` for the definitions, defaults and measured figures.
@@ -12,6 +13,8 @@
 pub mod angles;
 pub mod coupling;
 pub mod detect;
+pub mod output;
+pub mod report;
 pub mod saliency;
 pub mod samples;
 pub mod stats;

@@ -1,0 +1,111 @@
+//! Writing labels and events: every file is written to a temporary file in the same folder and
+//! renamed into place, so an interrupted run never leaves a half-written file.
+
+use crate::angles::Projection;
+use crate::detect::{detect, detect_file, estimate_noise, Label, Noise, Params, Threshold, Method};
+use crate::samples::Sample;
+use gazenav_data::{DataError, EventKind, EyeEvent, Recording, Result};
+use std::io::{BufWriter, Write};
+use std::path::Path;
+
+/// Header of a recording's `events.csv` (docs/format.md).
+pub const EVENTS_HEADER: &str = "kind,id,start_ns,end_ns,x_px,y_px";
+
+/// Writes `path` atomically: `fill` writes into a temporary sibling, which is then renamed.
+pub fn write_atomic(path: &Path, fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>) -> Result<()> {
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let name = path.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
+    let res = (|| {
+        let mut w = BufWriter::new(std::fs::File::create(&tmp)?);
+        fill(&mut w)?;
+        w.into_inner().map_err(|e| e.into_error())?.sync_all()
+    })();
+    if let Err(e) = res {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(DataError::io(path, e));
+    }
+    std::fs::rename(&tmp, path).map_err(|e| DataError::io(path, e))
+}
+
+/// What a detection run found.
+#[derive(Debug, Clone)]
+pub struct Summary {
+    /// Samples labelled.
+    pub samples: usize,
+    /// Samples per label: fixation, saccade, blink, other.
+    pub per_label: [usize; 4],
+    /// The events.
+    pub events: Vec<EyeEvent>,
+    /// Velocity noise behind an adaptive threshold.
+    pub noise: Option<Noise>,
+}
+
+impl Summary {
+    /// Events of one kind.
+    pub fn count(&self, k: EventKind) -> usize {
+        self.events.iter().filter(|e| e.kind == k).count()
+    }
+}
+
+fn slot(l: Label) -> usize {
+    match l {
+        Label::Fixation => 0,
+        Label::Saccade => 1,
+        Label::Blink => 2,
+        Label::Other => 3,
+    }
+}
+
+/// `gazenav events SAMPLES.csv --out LABELS.csv`: streams the samples (twice for an adaptive
+/// threshold) and writes `t_ns,label`, one row per input sample.
+pub fn label_file(samples: &Path, out: &Path, proj: Projection, params: Params) -> Result<Summary> {
+    let mut result: Option<Result<(Vec<EyeEvent>, Option<Noise>)>> = None;
+    let mut per_label = [0usize; 4];
+    let mut n = 0;
+    write_atomic(out, |w| {
+        writeln!(w, "t_ns,label")?;
+        let mut err: Option<std::io::Error> = None;
+        let r = detect_file(samples, proj, params, |l| {
+            n += 1;
+            per_label[slot(l.label)] += 1;
+            if err.is_none() {
+                if let Err(e) = writeln!(w, "{},{}", l.t_ns, l.label.name()) {
+                    err = Some(e);
+                }
+            }
+        });
+        result = Some(r);
+        err.map_or(Ok(()), Err)
+    })?;
+    let (events, noise) = result.expect("detection ran")?;
+    Ok(Summary { samples: n, per_label, events, noise })
+}
+
+/// Detects the events of a recording's gaze through its camera.
+pub fn detect_recording(rec: &Recording, params: Params) -> Result<Summary> {
+    let samples: Vec<Sample> = rec.gaze()?.iter().map(Sample::from_gaze).collect();
+    let proj = Projection::Camera(rec.meta.camera.clone());
+    let ok = || samples.iter().map(|s| Ok::<_, DataError>(*s));
+    let noise = match params.threshold {
+        Threshold::Adaptive { .. } if params.method == Method::Ivt => estimate_noise(ok(), &proj, &params)?,
+        _ => None,
+    };
+    let mut per_label = [0usize; 4];
+    let events = detect(ok(), proj, params, noise, |l| per_label[slot(l.label)] += 1)?;
+    Ok(Summary { samples: samples.len(), per_label, events, noise })
+}
+
+/// Replaces a recording's `events.csv` (atomically) with `events`. The id columns of `gaze.csv`
+/// are left as they were: they keep pointing at the events the recording was imported with.
+pub fn write_events(rec: &Recording, events: &[EyeEvent]) -> Result<()> {
+    let path = rec.path(gazenav_data::format::files::EVENTS);
+    write_atomic(&path, |w| {
+        writeln!(w, "{EVENTS_HEADER}")?;
+        for e in events {
+            let (x, y) = e.point.map_or((String::new(), String::new()), |(x, y)| (format!("{x:.4}"), format!("{y:.4}")));
+            writeln!(w, "{},{},{},{},{x},{y}", e.kind.name(), e.id, e.start_ns, e.end_ns)?;
+        }
+        Ok(())
+    })
+}

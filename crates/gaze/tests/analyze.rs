@@ -1,0 +1,113 @@
+//! End to end: a tiny synthetic dataset written with `RecordingWriter`, analysed into a report.
+
+use gazenav_data::{Camera, FrameInstances, FrameStamp, GazeSample, Instance, Meta, Position, RecordingWriter, Rle, Scenario};
+use gazenav_gaze::report::{analyze, AnalyzeOptions};
+use std::path::Path;
+
+const W: u32 = 160;
+const H: u32 = 120;
+
+/// 4 s of walking along +x at `speed`; gaze alternates 300 ms on a pedestrian box, 30 ms saccade,
+/// 300 ms off it; one pedestrian 2 m ahead, 0.5 m to the left, walking +x and drifting left.
+fn write_recording(ds: &Path, id: &str, scenario: Scenario, speed: f64) {
+    let cam = Camera::pinhole_fov(W, H, 90.0, 73.74);
+    let mut w = RecordingWriter::create(ds, Meta::new(id, scenario, cam, 0)).unwrap();
+    let dur_ns = 4_000_000_000i64;
+    let mut t = 0;
+    while t <= dur_ns {
+        let s = t as f64 * 1e-9;
+        // Turn slightly right after 2 s so the heading change is non-zero.
+        let y = if s > 2.0 { -0.2 * (s - 2.0).powi(2) } else { 0.0 };
+        w.position(&Position { t_ns: t, x_m: speed * s, y_m: y }).unwrap();
+        t += 20_000_000;
+    }
+    let mut mask = vec![false; (W * H) as usize];
+    for y in 40..80 {
+        for x in 60..100 {
+            mask[(y * W + x) as usize] = true;
+        }
+    }
+    let rle = Rle::encode(&mask, W, H).to_json();
+    let mut i = 0u32;
+    let mut t = 0;
+    while t <= dur_ns {
+        w.frame(FrameStamp { index: i, t_ns: t }).unwrap();
+        let s = t as f64 * 1e-9;
+        let inst = Instance { track_id: Some(1), bbox: [60.0, 40.0, 40.0, 40.0], mask: rle.clone(), ground: Some([speed * s + 2.0, 0.5]), velocity: Some([1.0, 0.3]) };
+        w.instances(&FrameInstances { frame: i, t_ns: t, instances: vec![inst] }).unwrap();
+        i += 1;
+        t += 33_333_333;
+    }
+    let (on, off) = ((80.0, 60.0), (20.0, 100.0));
+    let mut t = 0;
+    while t <= dur_ns {
+        let phase = (t / 1_000_000) % 660;
+        let p = match phase {
+            0..300 => on,
+            300..330 => {
+                let a = (phase - 300) as f64 / 30.0;
+                (on.0 + a * (off.0 - on.0), on.1 + a * (off.1 - on.1))
+            }
+            330..630 => off,
+            _ => {
+                let a = (phase - 630) as f64 / 30.0;
+                (off.0 + a * (on.0 - off.0), off.1 + a * (on.1 - off.1))
+            }
+        };
+        w.gaze(&GazeSample { t_ns: t, point: Some(p), worn: true, fixation_id: None, saccade_id: None, blink_id: None }).unwrap();
+        t += 5_000_000;
+    }
+    w.finish().unwrap();
+}
+
+#[test]
+fn analyze_writes_table1_coupling_and_plots() {
+    let d = tempfile::tempdir().unwrap();
+    let ds = d.path().join("ds");
+    write_recording(&ds, "f1", Scenario::Following, 1.2);
+    write_recording(&ds, "o1", Scenario::Overtaking, 1.6);
+    write_recording(&ds, "c1", Scenario::Crossing, 1.0);
+    let out = d.path().join("report");
+    let r = analyze(&ds, &out, &AnalyzeOptions::default()).unwrap();
+    assert_eq!(r.detected, 3);
+    let names: Vec<&str> = r.rows.iter().map(|r| r.name.as_str()).collect();
+    assert_eq!(names, ["following", "overtaking", "crossing", "total"]);
+    let f = &r.rows[0];
+    assert!((f.time_min - 4.0 / 60.0).abs() < 1e-3, "{f:?}");
+    assert!((f.speed_mean - 1.2).abs() < 0.05 && f.distance_m > 4.7 && f.distance_m < 5.0, "{f:?}");
+    assert_eq!(f.people_mean, 1.0);
+    // Half the fixations are on the pedestrian; 2 saccades per 660 ms cycle ≈ 3.0 Hz.
+    assert!((f.on_people_pct - 50.0).abs() < 15.0, "{f:?}");
+    assert!((f.saccade_hz - 2.0 / 0.66).abs() < 0.6, "{f:?}");
+    assert!(f.dispersion_px > 0.0 && f.dispersion_px < 40.0, "{f:?}");
+    let total = &r.rows[3];
+    assert!((total.time_min - 0.2).abs() < 1e-3);
+    assert!(r.coupling_points >= 6, "{r:?}");
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("table1.json")).unwrap()).unwrap();
+    let sc = json["scenarios"].as_array().unwrap();
+    assert_eq!(sc.len(), 4);
+    for k in ["name", "time_min", "distance_m", "speed_mean", "speed_std", "people_mean", "dispersion_px", "saccade_hz", "on_people_pct"] {
+        assert!(sc[0].get(k).is_some(), "{k}");
+    }
+    let csv = std::fs::read_to_string(out.join("coupling.csv")).unwrap();
+    assert!(csv.lines().nth(1).unwrap().contains(",near,same,left,"), "{csv}");
+    for s in ["following", "overtaking", "crossing"] {
+        assert!(out.join(format!("violin_{s}.png")).exists() && out.join(format!("violin_{s}.svg")).exists());
+    }
+    assert!(std::fs::read_to_string(out.join("table1.md")).unwrap().contains("| Following |"));
+}
+
+#[test]
+fn events_written_into_a_recording_round_trip() {
+    let d = tempfile::tempdir().unwrap();
+    let ds = d.path().join("ds");
+    write_recording(&ds, "f1", Scenario::Following, 1.2);
+    let rec = gazenav_data::open_dataset(&ds).unwrap().remove(0);
+    let s = gazenav_gaze::output::detect_recording(&rec, Default::default()).unwrap();
+    gazenav_gaze::output::write_events(&rec, &s.events).unwrap();
+    let back = rec.events().unwrap();
+    assert_eq!(back.len(), s.events.len());
+    assert!(back.len() > 10);
+    assert_eq!(back[0].start_ns, s.events[0].start_ns);
+    assert!(!std::fs::read_dir(&rec.dir).unwrap().any(|e| e.unwrap().file_name().to_string_lossy().contains(".tmp")));
+}
