@@ -5,6 +5,8 @@ use clap::{Parser, Subcommand};
 
 mod cmd_data;
 // [helper-mods] one `mod cmd_x;` line per command module, added below this line.
+mod cmd_analyze;
+mod cmd_events;
 mod cmd_track;
 mod cmd_traj;
 
@@ -25,6 +27,10 @@ enum Command {
     /// Summarise every recording of a dataset: duration, frames, gaze, events, gaps, intrinsics.
     Inspect(cmd_data::InspectArgs),
     // [helper-variants] command variants, added below this line.
+    /// Eye-movement events (I-VT / I-DT) of a samples file or of every recording of a dataset.
+    Events(cmd_events::EventsArgs),
+    /// Table 1 statistics, gaze–motion coupling (Fig. 4) and violin plots of a dataset.
+    Analyze(cmd_analyze::AnalyzeArgs),
     /// Track people in MOTChallenge detections with SORT.
     Track(cmd_track::TrackArgs),
     /// CLEAR-MOT and identity metrics (py-motmetrics) of tracker output against ground truth.
@@ -49,6 +55,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Import(c) => cmd_data::import(c),
         Command::Inspect(a) => cmd_data::inspect(a),
         // [helper-arms] match arms, added below this line.
+        Command::Events(a) => cmd_events::run(a),
+        Command::Analyze(a) => cmd_analyze::run(a),
         Command::Track(a) => cmd_track::run(a),
         Command::TrackEval(a) => cmd_track::run_eval(a),
         Command::Traj(a) => cmd_traj::run(a),
