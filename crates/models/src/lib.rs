@@ -1,7 +1,14 @@
 //! gazenav models stage: Burn modules and losses. Models take a [`burn::tensor::Device`] chosen
 //! at run time ([`device::DeviceChoice`]), so a GPU backend is a build feature and a command-line
 //! flag, never a change to model code.
+//!
+//! - [`efficientnet`]: EfficientNet-B0 as torchvision's, a small CPU variant, patch tokens;
+//! - [`torchvision`]: the torchvision → gazenav parameter-name map and `.safetensors` I/O;
+//! - [`attention`]: a pre-norm Transformer encoder that keeps attention weights, the attention
+//!   map `A_t` compared by the alignment losses, and the KL divergence between two maps.
 
 pub mod device;
+pub mod efficientnet;
 
 pub use device::DeviceChoice;
+pub use efficientnet::{patch_tokens, trainable_params, EfficientNet, EfficientNetConfig, EfficientNetFeatures};
