@@ -342,6 +342,8 @@ pub struct Detector {
     last: Option<i64>,
     last_dt: i64,
     run: u64,
+    /// Label of the excluded run in progress, so consecutive blink samples form one event.
+    excluded: Option<Label>,
 }
 
 impl Detector {
@@ -359,6 +361,7 @@ impl Detector {
             last: None,
             last_dt: 5_000_000,
             run: 0,
+            excluded: None,
         }
     }
 
@@ -373,6 +376,9 @@ impl Detector {
         let point = s.point.filter(|_| s.worn && !s.blink);
         if s.point.is_some() || s.blink || !s.worn {
             self.flush_missing(s.t_ns, out);
+        }
+        if point.is_some() || (s.point.is_none() && s.worn && !s.blink) {
+            self.excluded = None;
         }
         match point {
             Some(px) => {
@@ -400,7 +406,8 @@ impl Detector {
                     self.missing.push(s.t_ns);
                 } else {
                     let label = if s.blink { Label::Blink } else { Label::Other };
-                    sink.one(s.t_ns, s.point, label, true);
+                    sink.one(s.t_ns, s.point, label, self.excluded != Some(label));
+                    self.excluded = Some(label);
                 }
                 self.run = sink.run;
             }
@@ -732,6 +739,8 @@ mod tests {
         for x in &mut s[60..90] {
             x.point = None; // 150 ms of missing samples: a blink
         }
+        s[118].blink = true;
+        s[119].blink = true;
         s[120].blink = true;
         s[121].worn = false;
         let (labels, ev) = run(&s, fixed());

@@ -46,6 +46,10 @@ pub struct Differentiator {
     half_ns: i64,
     buf: VecDeque<Point>,
     centre: usize,
+    /// Window offsets (ns from the centre) of the cached weights: on regularly sampled data every
+    /// window has the same offsets, so the fit reduces to a fixed convolution.
+    offsets: Vec<i64>,
+    weights: Vec<f64>,
 }
 
 impl Differentiator {
@@ -53,7 +57,7 @@ impl Differentiator {
     /// beyond the half window still count, so timestamp jitter (Neon: 4.9–5.1 ms at 200 Hz) does
     /// not drop the outermost samples of a nominal window.
     pub fn new(half_window_ms: f64) -> Self {
-        Differentiator { half_ns: (half_window_ms * 1.1e6).round() as i64, buf: VecDeque::new(), centre: 0 }
+        Differentiator { half_ns: (half_window_ms * 1.1e6).round() as i64, buf: VecDeque::new(), centre: 0, offsets: vec![], weights: vec![] }
     }
 
     /// Adds the next sample of the current segment.
@@ -77,17 +81,21 @@ impl Differentiator {
 
     fn emit(&mut self, out: &mut impl FnMut(Point, Velocity)) {
         let c = self.centre;
-        let tc = self.buf[c].t_ns;
+        // One contiguous slice (O(1) unless the ring wrapped): indexing a VecDeque in the
+        // window scans below costs more than the fit itself.
+        let buf: &[Point] = self.buf.make_contiguous();
+        let tc = buf[c].t_ns;
         let mut lo = c;
-        while lo > 0 && (lo == c || tc - self.buf[lo - 1].t_ns <= self.half_ns) {
+        while lo > 0 && (lo == c || tc - buf[lo - 1].t_ns <= self.half_ns) {
             lo -= 1;
         }
         let mut hi = c;
-        while hi + 1 < self.buf.len() && (hi == c || self.buf[hi + 1].t_ns - tc <= self.half_ns) {
+        while hi + 1 < buf.len() && (hi == c || buf[hi + 1].t_ns - tc <= self.half_ns) {
             hi += 1;
         }
-        let speed = self.speed(lo, hi, c);
-        out(self.buf[c], speed);
+        let p = buf[c];
+        let speed = fit(&mut self.offsets, &mut self.weights, &buf[lo..=hi], c - lo);
+        out(p, speed);
         self.centre += 1;
         // Drop samples that can no longer be inside a future window; the left neighbour of the
         // next centre always stays.
@@ -98,44 +106,44 @@ impl Differentiator {
         }
     }
 
-    /// Least-squares slope at sample `c` of a quadratic through samples `lo..=hi`.
-    fn speed(&self, lo: usize, hi: usize, c: usize) -> Velocity {
-        let n = hi - lo + 1;
-        if n < 2 {
-            return Velocity { h: f64::NAN, v: f64::NAN };
-        }
-        let tc = self.buf[c].t_ns;
-        let pc = self.buf[c].ang;
-        let (mut s1, mut s2, mut s3, mut s4) = (0.0, 0.0, 0.0, 0.0);
-        let (mut h0, mut h1, mut h2, mut v0, mut v1, mut v2) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
-        for i in lo..=hi {
-            let p = &self.buf[i];
-            let t = (p.t_ns - tc) as f64 * 1e-9;
-            let (h, v) = (p.ang.h - pc.h, p.ang.v - pc.v);
-            let t2 = t * t;
-            s1 += t;
-            s2 += t2;
-            s3 += t2 * t;
-            s4 += t2 * t2;
-            h0 += h;
-            h1 += h * t;
-            h2 += h * t2;
-            v0 += v;
-            v1 += v * t;
-            v2 += v * t2;
-        }
-        let s0 = n as f64;
-        let (dh, dv) = if n == 2 {
-            let den = s0 * s2 - s1 * s1;
-            ((s0 * h1 - s1 * h0) / den, (s0 * v1 - s1 * v0) / den)
-        } else {
-            // Normal equations of y = a + b t + c t², solved for b by Cramer's rule.
-            let det = s0 * (s2 * s4 - s3 * s3) - s1 * (s1 * s4 - s3 * s2) + s2 * (s1 * s3 - s2 * s2);
-            let b = |y0: f64, y1: f64, y2: f64| (s0 * (y1 * s4 - s3 * y2) - y0 * (s1 * s4 - s3 * s2) + s2 * (s1 * y2 - y1 * s2)) / det;
-            (b(h0, h1, h2), b(v0, v1, v2))
-        };
-        Velocity { h: dh * pc.metric, v: dv }
+}
+
+/// Least-squares slope at window sample `c` of a quadratic (a line for two samples) through
+/// `win`, as fixed weights on the samples: slope = Σ wᵢ (yᵢ − y_c). The weights are cached by
+/// window offsets.
+fn fit(offsets: &mut Vec<i64>, weights: &mut Vec<f64>, win: &[Point], c: usize) -> Velocity {
+    let n = win.len();
+    if n < 2 {
+        return Velocity { h: f64::NAN, v: f64::NAN };
     }
+    let tc = win[c].t_ns;
+    let same = offsets.len() == n && win.iter().zip(offsets.iter()).all(|(p, o)| p.t_ns - tc == *o);
+    if !same {
+        offsets.clear();
+        offsets.extend(win.iter().map(|p| p.t_ns - tc));
+        *weights = slope_weights(offsets);
+    }
+    let pc = win[c].ang;
+    let (mut dh, mut dv) = (0.0, 0.0);
+    for (p, w) in win.iter().zip(weights.iter()) {
+        dh += w * (p.ang.h - pc.h);
+        dv += w * (p.ang.v - pc.v);
+    }
+    Velocity { h: dh * pc.metric, v: dv }
+}
+
+/// Weights of the least-squares slope at offset 0 (Savitzky–Golay derivative weights for
+/// regular offsets): from the normal equations of y = a + b t (+ c t²) solved by Cramer's rule.
+fn slope_weights(offsets_ns: &[i64]) -> Vec<f64> {
+    let t: Vec<f64> = offsets_ns.iter().map(|o| *o as f64 * 1e-9).collect();
+    let s0 = t.len() as f64;
+    let (s1, s2, s3, s4) = t.iter().fold((0.0, 0.0, 0.0, 0.0), |(a, b, c, d), x| (a + x, b + x * x, c + x * x * x, d + x * x * x * x));
+    if t.len() == 2 {
+        let den = s0 * s2 - s1 * s1;
+        return t.iter().map(|x| (s0 * x - s1) / den).collect();
+    }
+    let det = s0 * (s2 * s4 - s3 * s3) - s1 * (s1 * s4 - s3 * s2) + s2 * (s1 * s3 - s2 * s2);
+    t.iter().map(|x| (s0 * (x * s4 - s3 * x * x) - (s1 * s4 - s3 * s2) + s2 * (s1 * x * x - x * s2)) / det).collect()
 }
 
 #[cfg(test)]
