@@ -4,7 +4,13 @@
 //! - [`mask`]: mask IoU and SORT associating by mask IoU;
 //! - [`mot`]: MOTChallenge `det.txt` / `gt.txt` / result files;
 //! - [`metrics`]: CLEAR-MOT and identity metrics as py-motmetrics computes them;
-//! - [`assignment`]: the optimal assignment solver both of them use.
+//! - [`assignment`]: the optimal assignment solver both of them use;
+//! - [`ground`]: ground-plane localisation of foot points from camera height and pitch;
+//! - [`flow`]: Shi–Tomasi corners, pyramidal Lucas–Kanade and seed 001's grid flow;
+//! - [`ego`]: camera ego-motion from grid flow, and poses in a fixed world frame;
+//! - [`odometry`]: the walker's pose from its position log (speed and heading integrated);
+//! - [`world`]: pedestrian world tracks of a recording (ground truth, odometry, flow or none);
+//! - [`eval`]: localisation error and world-position drift against simulator ground truth.
 //!
 //! The functions [`track_file`] and [`metrics::evaluate_files`] are what the `gazenav track` and
 //! `gazenav track-eval` commands run.
@@ -13,10 +19,16 @@
 
 pub mod assignment;
 pub mod bbox;
+pub mod ego;
+// pub mod eval;
+pub mod flow;
+pub mod ground;
 pub mod mask;
 pub mod metrics;
 pub mod mot;
+// pub mod odometry;
 pub mod sort;
+// pub mod world;
 
 use std::path::Path;
 
@@ -24,6 +36,9 @@ pub use bbox::BBox;
 pub use metrics::{evaluate_files, MotSummary, TrackEvalJson};
 pub use mot::{MotError, MotRow};
 pub use sort::{Detection, Sort, SortConfig};
+pub use ground::{GroundCamera, GroundError};
+pub use ego::{EgoMotion, Pose2};
+// pub use world::{world_tracks, EgoMethod, WorldTrack, WorldTrackConfig};
 
 /// Runs SORT over MOTChallenge detections, as sort.py's demo loop does: every frame from 1 to the
 /// last frame with a detection is processed (frames without detections too), all detections are
