@@ -315,9 +315,16 @@ fn coco_rle_instances_attach_by_index() {
     assert_eq!(inst[0].instances.len(), 1, "non-person category dropped");
     assert_eq!(inst[0].instances[0].track_id, Some(4));
     assert_eq!(Rle::from_json(&inst[0].instances[0].mask).unwrap().decode(), m);
-    // A corrupt RLE names the file and the annotation.
+    // Attaching to an existing recording gives the same instances.
+    let plain = import_one(&shared_gaze().join("neon_demo_recording"), &tmp.path().join("ds3"), &ImportOptions::default()).unwrap();
+    assert_eq!(gazenav_data::import::coco::attach_to_recording(&plain, &CocoImport::new(&p)).unwrap(), 1);
+    assert_eq!(plain.instances().unwrap(), inst);
+    // A corrupt RLE names the file and the annotation, and leaves the attached instances intact.
     let bad = coco.to_string().replace(&rle.to_string_counts(), "0");
     std::fs::write(&p, bad).unwrap();
+    let err = gazenav_data::import::coco::attach_to_recording(&plain, &CocoImport::new(&p)).unwrap_err().to_string();
+    assert!(err.contains("inst.json") && err.contains("annotations[0]"), "{err}");
+    assert_eq!(plain.instances().unwrap(), inst);
     let err = import_one(&shared_gaze().join("neon_demo_recording"), &tmp.path().join("ds2"), &ImportOptions { instances: Some(CocoImport::new(&p)), ..Default::default() }).unwrap_err().to_string();
     assert!(err.contains("inst.json") && err.contains("annotations[0]"), "{err}");
 }

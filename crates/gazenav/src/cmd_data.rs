@@ -11,6 +11,26 @@ use std::path::PathBuf;
 pub enum ImportCommand {
     /// A Pupil Labs Neon recording: native folder or Cloud "Timeseries Data" CSV export (detected).
     Neon(NeonArgs),
+    /// Pedestrian instances (COCO JSON with RLE masks, as Detectron2 / MMDetection / YOLO-seg
+    /// write) into an existing recording, replacing its instances.jsonl.
+    Coco(CocoArgs),
+}
+
+/// `gazenav import coco`.
+#[derive(Args, Debug)]
+pub struct CocoArgs {
+    /// COCO dataset or results JSON.
+    pub file: PathBuf,
+    /// Recording folder to attach the instances to.
+    #[arg(long)]
+    pub into: PathBuf,
+    /// How COCO images match frames: index (frame_index / frame_id / number in file_name / id)
+    /// or timestamp (timestamp_ns, nearest frame).
+    #[arg(long = "match", default_value = "index")]
+    pub matching: String,
+    /// Drop annotations scoring below this.
+    #[arg(long, default_value_t = 0.0)]
+    pub min_score: f64,
 }
 
 /// Options of a position log (UWB or any tracker).
@@ -107,6 +127,15 @@ pub fn import(c: ImportCommand) -> anyhow::Result<()> {
             let opts = options(&a)?;
             let dir = gazenav_data::import::import_neon(&a.path, &a.out, &opts)?;
             println!("imported {} → {}", a.path.display(), dir.display());
+            Ok(())
+        }
+        ImportCommand::Coco(a) => {
+            let rec = gazenav_data::Recording::open(&a.into)?;
+            let mut c = CocoImport::new(&a.file);
+            c.matching = a.matching.parse::<FrameMatch>().map_err(anyhow::Error::msg)?;
+            c.min_score = a.min_score;
+            let n = gazenav_data::import::coco::attach_to_recording(&rec, &c)?;
+            println!("attached {n} instances from {} to {}", a.file.display(), a.into.display());
             Ok(())
         }
     }
