@@ -26,9 +26,9 @@ pub mod ground;
 pub mod mask;
 pub mod metrics;
 pub mod mot;
-// pub mod odometry;
+pub mod odometry;
 pub mod sort;
-// pub mod world;
+pub mod world;
 
 use std::path::Path;
 
@@ -38,7 +38,7 @@ pub use mot::{MotError, MotRow};
 pub use sort::{Detection, Sort, SortConfig};
 pub use ground::{GroundCamera, GroundError};
 pub use ego::{EgoMotion, Pose2};
-// pub use world::{world_tracks, EgoMethod, WorldTrack, WorldTrackConfig};
+pub use world::{world_tracks, EgoMethod, WorldTrack, WorldTrackConfig};
 
 /// Runs SORT over MOTChallenge detections, as sort.py's demo loop does: every frame from 1 to the
 /// last frame with a detection is processed (frames without detections too), all detections are
