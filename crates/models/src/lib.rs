@@ -9,6 +9,7 @@
 
 pub mod device;
 pub mod efficientnet;
+pub mod torchvision;
 
 pub use device::DeviceChoice;
 pub use efficientnet::{patch_tokens, trainable_params, EfficientNet, EfficientNetConfig, EfficientNetFeatures};
