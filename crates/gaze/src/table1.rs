@@ -74,6 +74,7 @@ struct Acc {
     fix_total: f64,
     fix_on: f64,
     recordings: usize,
+    with_positions: usize,
 }
 
 impl Acc {
@@ -88,6 +89,7 @@ impl Acc {
         self.fix_total += o.fix_total;
         self.fix_on += o.fix_on;
         self.recordings += o.recordings;
+        self.with_positions += o.with_positions;
     }
 
     fn row(&self, name: &str) -> Row {
@@ -97,7 +99,7 @@ impl Acc {
         Row {
             name: name.into(),
             time_min: self.time_s / 60.0,
-            distance_m: self.distance_m,
+            distance_m: if self.with_positions > 0 { self.distance_m } else { f64::NAN },
             speed_mean,
             speed_std,
             people_mean,
@@ -119,6 +121,7 @@ fn recording(v: &RecordingView, o: &Table1Options) -> Acc {
     }
     // Walk: 5 Hz resampling.
     if let (Some(f), Some(l)) = (v.positions.first(), v.positions.last()) {
+        a.with_positions = 1;
         let step = (1e9 / o.resample_hz) as i64;
         let mut prev = v.position_at(f.t_ns);
         let mut t = f.t_ns + step;

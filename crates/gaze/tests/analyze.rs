@@ -67,7 +67,8 @@ fn analyze_writes_table1_coupling_and_plots() {
     write_recording(&ds, "f1", Scenario::Following, 1.2);
     write_recording(&ds, "o1", Scenario::Overtaking, 1.6);
     write_recording(&ds, "c1", Scenario::Crossing, 1.0);
-    let out = d.path().join("report");
+    // GAZENAV_TEST_REPORT=DIR keeps the report for inspection.
+    let out = std::env::var_os("GAZENAV_TEST_REPORT").map_or_else(|| d.path().join("report"), std::path::PathBuf::from);
     let r = analyze(&ds, &out, &AnalyzeOptions::default()).unwrap();
     assert_eq!(r.detected, 3);
     let names: Vec<&str> = r.rows.iter().map(|r| r.name.as_str()).collect();

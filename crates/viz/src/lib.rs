@@ -85,8 +85,12 @@ fn jitter(i: usize) -> f64 {
 }
 
 fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &ViolinPanel) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
-    let all: Vec<f64> = p.violins.iter().flat_map(|v| v.values.iter().copied()).filter(|v| v.is_finite()).collect();
-    let (mut lo, mut hi) = all.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(*v), b.max(*v)));
+    let values: Vec<Vec<f64>> = p.violins.iter().map(|v| v.values.iter().copied().filter(|x| x.is_finite()).collect()).collect();
+    let outlines: Vec<Option<Vec<(f64, f64)>>> = values.iter().map(|v| kde::violin_outline(v, 0.4, 64)).collect();
+    // The y range covers the whole outlines (the density extends one bandwidth past the data), so
+    // no violin is clipped.
+    let extent = values.iter().flatten().copied().chain(outlines.iter().flatten().flat_map(|o| o.iter().map(|p| p.1)));
+    let (mut lo, mut hi) = extent.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
     if !lo.is_finite() {
         (lo, hi) = (-1.0, 1.0);
     }
@@ -94,7 +98,7 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &ViolinPanel
         lo -= 1.0;
         hi += 1.0;
     }
-    let pad = 0.1 * (hi - lo);
+    let pad = 0.05 * (hi - lo);
     let n = p.violins.len().max(1);
     let labels: Vec<String> = p.violins.iter().map(|v| format!("{} (n={})", v.label, v.values.len())).collect();
     let mut chart = ChartBuilder::on(area)
@@ -106,6 +110,7 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &ViolinPanel
     chart
         .configure_mesh()
         .disable_x_mesh()
+        .light_line_style(WHITE)
         .x_labels(n)
         .x_label_formatter(&|x| {
             let i = x.round();
@@ -121,10 +126,9 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &ViolinPanel
         .draw()?;
     let (r, g, b) = p.color;
     let fill = RGBColor(r, g, b);
-    for (k, v) in p.violins.iter().enumerate() {
+    for (k, (vals, outline)) in values.iter().zip(&outlines).enumerate() {
         let xs = k as f64;
-        let vals: Vec<f64> = v.values.iter().copied().filter(|x| x.is_finite()).collect();
-        if let Some(shape) = kde::violin_outline(&vals, 0.4, 64) {
+        if let Some(shape) = outline {
             let poly: Vec<(f64, f64)> = shape.iter().map(|(dx, y)| (xs + dx, *y)).collect();
             chart.draw_series(std::iter::once(Polygon::new(poly.clone(), fill.mix(0.35).filled())))?;
             let mut closed = poly;
@@ -132,7 +136,7 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &ViolinPanel
             chart.draw_series(std::iter::once(PathElement::new(closed, fill.stroke_width(1))))?;
         }
         chart.draw_series(vals.iter().enumerate().map(|(i, y)| Circle::new((xs + 0.08 * jitter(i + 7919 * k), *y), 2, BLACK.mix(0.7).filled())))?;
-        if let Some(m) = kde::median(&vals) {
+        if let Some(m) = kde::median(vals) {
             chart.draw_series(std::iter::once(PathElement::new(vec![(xs - 0.15, m), (xs + 0.15, m)], BLACK.stroke_width(2))))?;
         }
     }
