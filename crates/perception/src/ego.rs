@@ -107,27 +107,54 @@ pub fn ego_motion_from_flow(flow: &GridFlow, gc: &GroundCamera, cfg: &EgoConfig)
         da = (da + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
         dyaw.push(da);
     }
-    let yaw = median(dyaw)?;
-    let (s, c) = yaw.sin_cos();
-    let (mut tx, mut ty) = (Vec::new(), Vec::new());
+    let yaw_median = median(dyaw)?;
+    let mut pairs = Vec::new();
     for &(p, d) in &vecs {
         let (Ok(a), Ok(b)) = (gc.pixel_to_ground(p.0, p.1), gc.pixel_to_ground(p.0 + d.0, p.1 + d.1)) else { continue };
         let r = |q: [f64; 2]| (q[0] * q[0] + q[1] * q[1]).sqrt();
-        if r(a) > cfg.max_ground_range_m || r(b) > cfg.max_ground_range_m {
-            continue;
+        if r(a) <= cfg.max_ground_range_m && r(b) <= cfg.max_ground_range_m {
+            pairs.push((a, b));
         }
-        // Static point: a = R(yaw)·b + T.
-        tx.push(a[0] - (c * b[0] - s * b[1]));
-        ty.push(a[1] - (s * b[0] + c * b[1]));
     }
-    let n_t = tx.len();
-    Some(EgoMotion {
-        forward_m: median(tx).unwrap_or(0.0),
-        left_m: median(ty).unwrap_or(0.0),
-        yaw_rad: yaw,
-        n_rotation: vecs.len(),
-        n_translation: n_t,
-    })
+    // With ground vectors, rotation and translation are fitted together (rigid 2-D fit of the
+    // next ground points onto the previous ones): the median azimuth change alone is biased by
+    // the parallax of forward motion whenever the cells are not left/right symmetric (measured
+    // on the synthetic walk of tests/world_tracks.rs: 0.2° instead of 0.33° per frame, and a
+    // 27 % shorter path). Without ground vectors the azimuth median is the rotation.
+    let (yaw, t) = match rigid_fit(&pairs) {
+        Some(f) => f,
+        None => (yaw_median, [0.0, 0.0]),
+    };
+    Some(EgoMotion { forward_m: t[0], left_m: t[1], yaw_rad: yaw, n_rotation: vecs.len(), n_translation: pairs.len() })
+}
+
+/// Least-squares rigid 2-D fit `a ≈ R(θ)·b + T` (Kabsch), refitted once without pairs whose
+/// residual exceeds three times the median residual. `None` with fewer than 3 pairs.
+fn rigid_fit(pairs: &[([f64; 2], [f64; 2])]) -> Option<(f64, [f64; 2])> {
+    fn fit(p: &[&([f64; 2], [f64; 2])]) -> (f64, [f64; 2]) {
+        let n = p.len() as f64;
+        let ma = [p.iter().map(|q| q.0[0]).sum::<f64>() / n, p.iter().map(|q| q.0[1]).sum::<f64>() / n];
+        let mb = [p.iter().map(|q| q.1[0]).sum::<f64>() / n, p.iter().map(|q| q.1[1]).sum::<f64>() / n];
+        let (mut sc, mut ss) = (0.0, 0.0);
+        for (a, b) in p.iter().map(|q| (q.0, q.1)) {
+            let (ax, ay, bx, by) = (a[0] - ma[0], a[1] - ma[1], b[0] - mb[0], b[1] - mb[1]);
+            sc += bx * ax + by * ay;
+            ss += bx * ay - by * ax;
+        }
+        let th = ss.atan2(sc);
+        let (s, c) = th.sin_cos();
+        (th, [ma[0] - (c * mb[0] - s * mb[1]), ma[1] - (s * mb[0] + c * mb[1])])
+    }
+    if pairs.len() < 3 {
+        return None;
+    }
+    let all: Vec<&([f64; 2], [f64; 2])> = pairs.iter().collect();
+    let (th, t) = fit(&all);
+    let (s, c) = th.sin_cos();
+    let res: Vec<f64> = pairs.iter().map(|(a, b)| (a[0] - (c * b[0] - s * b[1]) - t[0]).hypot(a[1] - (s * b[0] + c * b[1]) - t[1])).collect();
+    let m = median(res.clone()).unwrap_or(0.0);
+    let kept: Vec<&([f64; 2], [f64; 2])> = pairs.iter().zip(&res).filter(|(_, &r)| r <= 3.0 * m + 1e-9).map(|(p, _)| p).collect();
+    Some(if kept.len() >= 3 { fit(&kept) } else { (th, t) })
 }
 
 /// Integrates frame-to-frame motions from `start`: pose `k + 1` is pose `k` moved by

@@ -20,7 +20,7 @@
 pub mod assignment;
 pub mod bbox;
 pub mod ego;
-// pub mod eval;
+pub mod eval;
 pub mod flow;
 pub mod ground;
 pub mod mask;
