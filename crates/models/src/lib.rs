@@ -7,9 +7,11 @@
 //! - [`attention`]: a pre-norm Transformer encoder that keeps attention weights, the attention
 //!   map `A_t` compared by the alignment losses, and the KL divergence between two maps.
 
+pub mod attention;
 pub mod device;
 pub mod efficientnet;
 pub mod torchvision;
 
 pub use device::DeviceChoice;
 pub use efficientnet::{patch_tokens, trainable_params, EfficientNet, EfficientNetConfig, EfficientNetFeatures};
+pub use attention::{attention_map, kl_divergence, Encoder, EncoderConfig, EncoderOutput, KL_EPS};

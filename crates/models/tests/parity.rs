@@ -31,7 +31,9 @@ fn b0_matches_torchvision() {
     let cfg = EfficientNetConfig::b0();
     let mut net = cfg.init(&dev);
     let r = load_torchvision(&mut net, &cfg, &dir.join("b0.safetensors")).unwrap();
-    println!("applied {} tensors, unused {:?}", r.applied.len(), r.unused);
+    println!("applied {} tensors, {} unused", r.applied.len(), r.unused.len());
+    assert_eq!(r.applied.len(), 311);
+    assert!(r.unused.iter().all(|n| n.ends_with("num_batches_tracked")), "{:?}", r.unused);
     let (x, shape) = read(&dir.join("input.safetensors"), "x");
     let x = Tensor::<4>::from_data(TensorData::new(x, shape), &dev);
     let out = dir.join("output.safetensors");
@@ -39,8 +41,8 @@ fn b0_matches_torchvision() {
     let (l_ref, _) = read(&out, "logits");
     let f = net.forward_head(x.clone());
     assert_eq!(f.dims().to_vec(), f_shape);
-    let f = f.into_data().to_vec::<f32>().unwrap();
-    let l = net.forward(x).into_data().to_vec::<f32>().unwrap();
+    let f = f.into_data().try_to_vec::<f32>().unwrap();
+    let l = net.forward(x).into_data().try_to_vec::<f32>().unwrap();
     let (df, dl) = (max_abs_diff(&f, &f_ref), max_abs_diff(&l, &l_ref));
     let scale = f_ref.iter().map(|v| v.abs()).fold(0.0, f32::max);
     println!("features max |diff| {df:.3e} (max |ref| {scale:.3}), logits max |diff| {dl:.3e}");
