@@ -58,15 +58,12 @@ pub fn speed_and_heading(pos: &[Position], cfg: &OdometryConfig) -> Vec<(f64, f6
         let dt = (b.t_ns - a.t_ns) as f64 * 1e-9;
         let (dx, dy) = (b.x_m - a.x_m, b.y_m - a.y_m);
         let speed = if dt > 0.0 { (dx * dx + dy * dy).sqrt() / dt } else { 0.0 };
-        if speed >= cfg.min_speed || !have_heading {
-            if dx != 0.0 || dy != 0.0 {
-                heading = dy.atan2(dx);
-                have_heading = true;
-            }
+        if (speed >= cfg.min_speed || !have_heading) && (dx != 0.0 || dy != 0.0) {
+            heading = dy.atan2(dx);
+            have_heading = true;
         }
         out.push((speed, heading));
     }
-    // Before the first movement, use the first heading found.
     out
 }
 
