@@ -1,0 +1,215 @@
+//! Semantic Saliency Matching (seed 000, "Semantic Saliency Matching"; non-learned).
+//!
+//! A tracked pedestrian is salient at step `t` if
+//! 1. the gaze point `ĝ_t` falls inside its segmentation mask, or
+//! 2. it was *hit by gaze* (rule 1) at some step in `[t − τ, t − 1]` and is still visible at `t`.
+//!
+//! The output is the set of salient track ids and the binary map `M_t ∈ {0,1}^{H×W}`, the union
+//! of the salient pedestrians' masks.
+//!
+//! Choices the paper leaves open, made here:
+//! - **τ defaults to 5 steps** (1 s at the dataset's 5 Hz), the length of the model's frame
+//!   history `T = 5`; the paper gives no value ([`DEFAULT_TAU`]).
+//! - Memory counts *gaze hits* only, not saliency carried by memory itself: were "marked salient"
+//!   recursive, anyone looked at once would stay salient for as long as they stay visible and τ
+//!   would have no effect.
+//! - Steps are the caller's 5 Hz sample indices, passed explicitly, so a gap in the input (a
+//!   dropped frame) ages the memory by its real length.
+//! - A gaze point inside several (overlapping) masks makes each of them salient; an untracked
+//!   detection (`track_id = None`) hit by gaze enters `M_t` but has no id and no memory.
+//! - No gaze (blink, lost track) is no hit; memory still applies.
+
+use gazenav_data::{FrameInstances, Rle};
+use std::collections::{BTreeMap, BTreeSet};
+
+/// The default memory window τ in steps (see the module docs).
+pub const DEFAULT_TAU: u64 = 5;
+
+/// Output of one matching step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Saliency {
+    /// Salient track ids at `t`.
+    pub ids: BTreeSet<u32>,
+    /// `M_t`, row-major (`mask[y · width + x]`), `width × height` of the frame's masks.
+    pub mask: Vec<bool>,
+    /// Mask width, pixels.
+    pub width: u32,
+    /// Mask height, pixels.
+    pub height: u32,
+}
+
+/// Stateful matcher: feed it the steps of one recording in order.
+#[derive(Debug, Clone)]
+pub struct SaliencyMatcher {
+    /// Memory window τ, steps.
+    pub tau: u64,
+    /// Width and height of `M_t` (the frames' mask size).
+    size: (u32, u32),
+    /// Last step at which gaze hit each track id.
+    last_hit: BTreeMap<u32, u64>,
+}
+
+impl SaliencyMatcher {
+    /// A matcher for masks of `width × height` pixels with memory window `tau` steps.
+    pub fn new(tau: u64, width: u32, height: u32) -> Self {
+        SaliencyMatcher { tau, size: (width, height), last_hit: BTreeMap::new() }
+    }
+
+    /// Forgets all memory (start of a new recording).
+    pub fn reset(&mut self) {
+        self.last_hit.clear();
+    }
+
+    /// One step: `t` is the step index (non-decreasing), `frame` the tracked instances visible at
+    /// `t`, `gaze` the gaze point normalised to `[0, 1]²` (`ĝ_t`; pixel = `⌊g · size⌋`), if any.
+    ///
+    /// # Errors
+    /// If an instance mask is malformed or not of the matcher's size.
+    pub fn step(&mut self, t: u64, frame: &FrameInstances, gaze: Option<[f64; 2]>) -> Result<Saliency, String> {
+        let (w, h) = self.size;
+        let px = gaze.map(|g| {
+            let x = ((g[0] * w as f64).floor().max(0.0) as u32).min(w.saturating_sub(1));
+            let y = ((g[1] * h as f64).floor().max(0.0) as u32).min(h.saturating_sub(1));
+            (x, y)
+        });
+        let mut ids = BTreeSet::new();
+        let mut mask = vec![false; w as usize * h as usize];
+        for inst in &frame.instances {
+            let rle = Rle::from_json(&inst.mask)?;
+            if (rle.width, rle.height) != (w, h) {
+                return Err(format!("mask is {}×{}, matcher expects {w}×{h}", rle.width, rle.height));
+            }
+            // Rule 1 only for gaze inside the image (a clamped off-image point is no hit).
+            let hit = gaze.is_some_and(|g| (0.0..1.0).contains(&g[0]) && (0.0..1.0).contains(&g[1]))
+                && px.is_some_and(|(x, y)| rle.contains(x, y));
+            let remembered = inst.track_id.and_then(|id| self.last_hit.get(&id)).is_some_and(|&s| s < t && t - s <= self.tau);
+            if hit {
+                if let Some(id) = inst.track_id {
+                    self.last_hit.insert(id, t);
+                }
+            }
+            if hit || remembered {
+                if let Some(id) = inst.track_id {
+                    ids.insert(id);
+                }
+                for (m, v) in mask.iter_mut().zip(rle.decode()) {
+                    *m |= v;
+                }
+            }
+        }
+        // Hits older than τ can never count again.
+        let tau = self.tau;
+        self.last_hit.retain(|_, s| t - (*s).min(t) <= tau);
+        Ok(Saliency { ids, mask, width: w, height: h })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use gazenav_data::Instance;
+
+    const W: u32 = 8;
+    const H: u32 = 6;
+
+    /// A rectangular mask `[x0, x1) × [y0, y1)`.
+    fn rect(id: Option<u32>, x0: u32, x1: u32, y0: u32, y1: u32) -> Instance {
+        let mut m = vec![false; (W * H) as usize];
+        for y in y0..y1 {
+            for x in x0..x1 {
+                m[(y * W + x) as usize] = true;
+            }
+        }
+        Instance {
+            track_id: id,
+            bbox: [x0 as f64, y0 as f64, (x1 - x0) as f64, (y1 - y0) as f64],
+            mask: Rle::encode(&m, W, H).to_json(),
+            ground: None,
+            velocity: None,
+        }
+    }
+
+    fn frame(instances: Vec<Instance>) -> FrameInstances {
+        FrameInstances { frame: 0, t_ns: 0, instances }
+    }
+
+    /// Normalised gaze at the centre of pixel (x, y).
+    fn at(x: u32, y: u32) -> Option<[f64; 2]> {
+        Some([(x as f64 + 0.5) / W as f64, (y as f64 + 0.5) / H as f64])
+    }
+
+    fn ids(s: &Saliency) -> Vec<u32> {
+        s.ids.iter().copied().collect()
+    }
+
+    #[test]
+    fn hit_marks_the_pedestrian_and_its_mask() {
+        let mut m = SaliencyMatcher::new(DEFAULT_TAU, W, H);
+        let f = frame(vec![rect(Some(1), 0, 2, 0, 3), rect(Some(2), 5, 8, 2, 6)]);
+        let s = m.step(0, &f, at(6, 3)).unwrap();
+        assert_eq!(ids(&s), vec![2]);
+        assert_eq!(s.mask.iter().filter(|&&v| v).count(), 3 * 4);
+        assert!(s.mask[(3 * W + 6) as usize] && !s.mask[0]);
+    }
+
+    #[test]
+    fn miss_marks_nothing() {
+        let mut m = SaliencyMatcher::new(DEFAULT_TAU, W, H);
+        let f = frame(vec![rect(Some(1), 0, 2, 0, 3)]);
+        let s = m.step(0, &f, at(4, 4)).unwrap();
+        assert!(s.ids.is_empty() && s.mask.iter().all(|&v| !v));
+        let s = m.step(1, &f, None).unwrap();
+        assert!(s.ids.is_empty());
+        // Off-image gaze is no hit even though it clamps onto the mask's corner pixel.
+        let s = m.step(2, &f, Some([-0.3, -0.1])).unwrap();
+        assert!(s.ids.is_empty());
+    }
+
+    #[test]
+    fn memory_within_tau_then_expiry() {
+        let mut m = SaliencyMatcher::new(2, W, H);
+        let f = frame(vec![rect(Some(7), 0, 2, 0, 3)]);
+        assert_eq!(ids(&m.step(10, &f, at(1, 1)).unwrap()), vec![7]); // hit
+        assert_eq!(ids(&m.step(11, &f, at(5, 5)).unwrap()), vec![7]); // t − 1 ∈ window
+        assert_eq!(ids(&m.step(12, &f, None).unwrap()), vec![7]); // t − τ ∈ window
+        let s = m.step(13, &f, at(5, 5)).unwrap(); // last hit t − 3 > τ: expired
+        assert!(s.ids.is_empty() && s.mask.iter().all(|&v| !v));
+        // Memory counts hits only: a new hit restarts the window from there.
+        assert_eq!(ids(&m.step(14, &f, at(0, 0)).unwrap()), vec![7]);
+        assert_eq!(ids(&m.step(16, &f, None).unwrap()), vec![7]);
+        assert!(m.step(17, &f, None).unwrap().ids.is_empty());
+    }
+
+    #[test]
+    fn leaving_the_view_drops_a_remembered_pedestrian() {
+        let mut m = SaliencyMatcher::new(DEFAULT_TAU, W, H);
+        let a = rect(Some(3), 0, 2, 0, 3);
+        let b = rect(Some(4), 5, 8, 2, 6);
+        m.step(0, &frame(vec![a.clone(), b.clone()]), at(0, 0)).unwrap();
+        // 3 is out of view at step 1: not salient, and its mask cannot be in M_t.
+        let s = m.step(1, &frame(vec![b.clone()]), None).unwrap();
+        assert!(s.ids.is_empty() && s.mask.iter().all(|&v| !v));
+        // Back in view within τ of the hit: salient again by memory.
+        let s = m.step(2, &frame(vec![a, b]), None).unwrap();
+        assert_eq!(ids(&s), vec![3]);
+    }
+
+    #[test]
+    fn union_of_hit_and_remembered_masks() {
+        let mut m = SaliencyMatcher::new(DEFAULT_TAU, W, H);
+        let f = frame(vec![rect(Some(1), 0, 2, 0, 3), rect(Some(2), 5, 8, 2, 6), rect(None, 3, 4, 0, 1)]);
+        m.step(0, &f, at(0, 0)).unwrap();
+        let s = m.step(1, &f, at(3, 0)).unwrap(); // 1 by memory, untracked by a hit
+        assert_eq!(ids(&s), vec![1]);
+        assert_eq!(s.mask.iter().filter(|&&v| v).count(), 2 * 3 + 1);
+        let s = m.step(2, &f, at(7, 5)).unwrap();
+        assert_eq!(ids(&s), vec![1, 2]);
+        assert_eq!(s.mask.iter().filter(|&&v| v).count(), 2 * 3 + 3 * 4);
+    }
+
+    #[test]
+    fn wrong_mask_size_is_an_error() {
+        let mut m = SaliencyMatcher::new(DEFAULT_TAU, W + 1, H);
+        assert!(m.step(0, &frame(vec![rect(Some(1), 0, 2, 0, 3)]), at(0, 0)).is_err());
+    }
+}

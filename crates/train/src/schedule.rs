@@ -1,0 +1,115 @@
+//! Learning-rate schedule: linear warm-up, then cosine annealing (paper: "cosine annealing
+//! schedule with a 4-epoch warm-up", AdamW at 1e-4).
+//!
+//! Stepped per optimiser step, with epochs converted to steps, so the rate moves smoothly within
+//! an epoch. It is a pure function of the step index ([`WarmupCosine::lr_at`]), which makes
+//! `--resume` exact: a resumed run only needs the step count. Differences from ViNT's
+//! `GradualWarmupScheduler` + `CosineAnnealingLR(T_max = epochs)`: warm-up starts at
+//! `base/warmup_steps` instead of 0 (a zero-rate first step is wasted), and the cosine reaches
+//! `min_lr` at the last step rather than past it.
+
+use burn::lr_scheduler::{LrScheduler, LrSchedulerRecord};
+use burn::optim::LearningRate;
+
+/// Warm-up + cosine schedule.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WarmupCosine {
+    /// Peak rate, reached at the end of warm-up (paper: 1e-4).
+    pub base_lr: f64,
+    /// Final rate at the last step.
+    pub min_lr: f64,
+    /// Warm-up length in steps (`4 · steps_per_epoch` for the paper's 4 epochs).
+    pub warmup_steps: usize,
+    /// Total steps of the run (`epochs · steps_per_epoch`).
+    pub total_steps: usize,
+    /// Steps taken so far (the next [`LrScheduler::step`] returns `lr_at(step)`).
+    pub step: usize,
+}
+
+impl WarmupCosine {
+    /// The paper's schedule over `epochs` epochs of `steps_per_epoch` steps, 4 of them warm-up
+    /// (fewer if the run is shorter than 4 epochs: then at most half of it).
+    pub fn paper(base_lr: f64, epochs: usize, steps_per_epoch: usize) -> Self {
+        let warmup_epochs = 4.min(epochs / 2);
+        WarmupCosine {
+            base_lr,
+            min_lr: 0.0,
+            warmup_steps: warmup_epochs * steps_per_epoch,
+            total_steps: epochs * steps_per_epoch,
+            step: 0,
+        }
+    }
+
+    /// The rate at step `s` (0-based): `base · (s+1)/W` for `s < W`, then
+    /// `min + (base − min) · ½(1 + cos(π · (s − W)/(T − W − 1)))`, reaching `min` at `s = T − 1`.
+    pub fn lr_at(&self, s: usize) -> f64 {
+        let w = self.warmup_steps;
+        if s < w {
+            return self.base_lr * (s + 1) as f64 / w as f64;
+        }
+        let span = self.total_steps.saturating_sub(w + 1).max(1);
+        let p = ((s - w) as f64 / span as f64).min(1.0);
+        self.min_lr + (self.base_lr - self.min_lr) * 0.5 * (1.0 + (std::f64::consts::PI * p).cos())
+    }
+}
+
+impl LrScheduler for WarmupCosine {
+    fn step(&mut self) -> LearningRate {
+        let lr = self.lr_at(self.step);
+        self.step += 1;
+        lr
+    }
+
+    fn to_record(&self) -> LrSchedulerRecord {
+        LrSchedulerRecord::new().with_scalar("step", self.step as u64)
+    }
+
+    fn load_record(&mut self, record: LrSchedulerRecord) {
+        if let Some(s) = record.scalar::<u64>("step") {
+            self.step = s as usize;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn close(a: f64, b: f64) {
+        assert!((a - b).abs() < 1e-12, "{a} vs {b}");
+    }
+
+    /// 10 epochs of 2 steps: warm-up over steps 0..8 (4 epochs), cosine over steps 8..=19.
+    #[test]
+    fn warmup_then_cosine() {
+        let s = WarmupCosine::paper(1e-4, 10, 2);
+        assert_eq!((s.warmup_steps, s.total_steps), (8, 20));
+        close(s.lr_at(0), 1e-4 / 8.0);
+        close(s.lr_at(3), 1e-4 * 4.0 / 8.0);
+        close(s.lr_at(7), 1e-4);
+        close(s.lr_at(8), 1e-4); // cosine starts at the peak
+        // Halfway through the cosine part (span 11 steps: 8 → 19): step 8 + 5.5 — check
+        // symmetric neighbours average to base/2.
+        close((s.lr_at(13) + s.lr_at(14)) / 2.0, 0.5e-4);
+        close(s.lr_at(19), 0.0);
+        // Monotone after warm-up.
+        for i in 8..19 {
+            assert!(s.lr_at(i + 1) <= s.lr_at(i));
+        }
+    }
+
+    #[test]
+    fn scheduler_steps_and_resumes() {
+        let mut a = WarmupCosine::paper(1e-3, 6, 3);
+        let seq: Vec<f64> = (0..18).map(|_| a.step()).collect();
+        assert_eq!(seq, (0..18).map(|i| a.lr_at(i)).collect::<Vec<_>>());
+        let mut b = WarmupCosine::paper(1e-3, 6, 3);
+        for _ in 0..7 {
+            b.step();
+        }
+        let rec = b.to_record();
+        let mut c = WarmupCosine::paper(1e-3, 6, 3);
+        c.load_record(rec);
+        assert_eq!(c.step(), seq[7]);
+    }
+}
