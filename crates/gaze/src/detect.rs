@@ -628,7 +628,7 @@ pub fn detect<E>(
         det.push(&s?, &mut out);
     }
     det.finish(&mut out);
-    drop(out);
+
     Ok(eb.finish())
 }
 

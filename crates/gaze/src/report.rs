@@ -70,7 +70,11 @@ pub fn analyze(dir: &Path, out: &Path, o: &AnalyzeOptions) -> Result<Report> {
             .iter()
             .map(|p| {
                 let mi = MEASURES.iter().position(|m| m.0 == p.measure).unwrap_or(0);
-                let ptxt = p.p.map_or("p = n/a".to_string(), |p| format!("p = {p:.3}"));
+                let ptxt = match p.p {
+                    None => "p = n/a".to_string(),
+                    Some(p) if p < 0.001 => format!("p = {p:.1e}"),
+                    Some(p) => format!("p = {p:.3}"),
+                };
                 pvals += &format!("{},{},{},{},{},{},{},{}\n", row.name, p.measure, p.attribute, p.labels[0], p.groups[0].len(), p.labels[1], p.groups[1].len(), p.p.map_or(String::new(), |p| format!("{p:.6}")));
                 ViolinPanel {
                     title: format!("{}: {ptxt}", p.attribute),
