@@ -16,6 +16,7 @@
 //! the sampling interval), so a 70 ms fixation at 200 Hz is 14 samples.
 
 use crate::angles::Projection;
+use crate::headmotion::SceneFlow;
 use crate::samples::Sample;
 use crate::velocity::{Differentiator, Point, Velocity};
 use gazenav_data::{EventKind, EyeEvent};
@@ -344,6 +345,8 @@ pub struct Detector {
     run: u64,
     /// Label of the excluded run in progress, so consecutive blink samples form one event.
     excluded: Option<Label>,
+    /// Scene flow for head-motion compensation (I-VT), if any.
+    flow: Option<SceneFlow>,
 }
 
 impl Detector {
@@ -362,7 +365,15 @@ impl Detector {
             last_dt: 5_000_000,
             run: 0,
             excluded: None,
+            flow: None,
         }
+    }
+
+    /// Compensates I-VT velocities for head motion with the recording's scene flow
+    /// ([`SceneFlow`]); estimate the noise with the same flow ([`estimate_noise_flow`]).
+    pub fn with_flow(mut self, flow: SceneFlow) -> Self {
+        self.flow = Some(flow);
+        self
     }
 
     /// Adds the next sample; labelled samples are passed to `out` in time order as soon as their
@@ -390,7 +401,9 @@ impl Detector {
                 let pt = Point { t_ns: s.t_ns, px, ang: self.proj.angles(px.0, px.1) };
                 let mut sink = Sink { run: self.run, f: out };
                 let (params, ivt, idt) = (&self.params, &mut self.ivt, &mut self.idt);
+        let (flow, proj) = (&self.flow, &self.proj);
                 self.diff.push(pt, &mut |q, v| match params.method {
+            Method::Ivt if flow.is_some() => ivt.push(params, q, flow.as_ref().unwrap().compensate(proj, &q, v), &mut sink),
                     Method::Ivt => ivt.push(params, q, v, &mut sink),
                     Method::Idt => idt.push(params, q, &mut sink),
                 });
@@ -432,7 +445,9 @@ impl Detector {
     fn end_segment(&mut self, end: i64, out: &mut dyn FnMut(Labelled)) {
         let mut sink = Sink { run: self.run, f: out };
         let (params, ivt, idt) = (&self.params, &mut self.ivt, &mut self.idt);
+        let (flow, proj) = (&self.flow, &self.proj);
         self.diff.end_segment(&mut |q, v| match params.method {
+            Method::Ivt if flow.is_some() => ivt.push(params, q, flow.as_ref().unwrap().compensate(proj, &q, v), &mut sink),
             Method::Ivt => ivt.push(params, q, v, &mut sink),
             Method::Idt => idt.push(params, q, &mut sink),
         });
@@ -515,10 +530,16 @@ impl EventBuilder {
 /// Streams `samples` once to estimate the velocity noise (constant memory: log-spaced
 /// histograms, 0.1 % resolution). None if there are no velocities.
 pub fn estimate_noise<E>(samples: impl IntoIterator<Item = Result<Sample, E>>, proj: &Projection, params: &Params) -> Result<Option<Noise>, E> {
+    estimate_noise_flow(samples, proj, params, None)
+}
+
+/// [`estimate_noise`] of head-motion-compensated velocities.
+pub fn estimate_noise_flow<E>(samples: impl IntoIterator<Item = Result<Sample, E>>, proj: &Projection, params: &Params, flow: Option<&SceneFlow>) -> Result<Option<Noise>, E> {
     let mut d = Differentiator::new(params.half_window_ms);
     let (mut hh, mut ha, mut vh, mut va) = (LogHist::new(), LogHist::new(), LogHist::new(), LogHist::new());
     let mut last: Option<i64> = None;
-    let mut add = |_: Point, v: Velocity| {
+    let mut add = |q: Point, v: Velocity| {
+        let v = flow.map_or(v, |f| f.compensate(proj, &q, v));
         if v.h.is_finite() && v.v.is_finite() {
             hh.add(v.h);
             ha.add(v.h.abs());

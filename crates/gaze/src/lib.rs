@@ -2,7 +2,7 @@
 //!
 //! * [`samples`]: reading gaze sample files and camera files, with errors naming file and line;
 //! * [`angles`], [`velocity`], [`detect`]: eye-movement events (I-VT, I-DT) on undistorted gaze
-//!   directions, streaming;
+//!   directions, streaming; [`headmotion`]: optional scene-flow head-motion compensation;
 //! * [`stats`]: Cohen's κ, Mann–Whitney U, summary statistics;
 //! * [`view`], [`table1`], [`coupling`]: the GazeNav paper's Table 1 and Fig. 4 on any dataset;
 //! * [`output`], [`report`]: atomic label/event files and the `gazenav analyze` report;
@@ -13,6 +13,7 @@
 pub mod angles;
 pub mod coupling;
 pub mod detect;
+pub mod headmotion;
 pub mod output;
 pub mod report;
 pub mod saliency;
@@ -23,6 +24,7 @@ pub mod velocity;
 pub mod view;
 
 pub use angles::{Angles, Projection};
-pub use detect::{detect, detect_file, estimate_noise, label_samples, Detector, EventBuilder, Label, Labelled, Method, Noise, Params, Threshold};
+pub use detect::{detect, detect_file, estimate_noise, estimate_noise_flow, label_samples, Detector, EventBuilder, Label, Labelled, Method, Noise, Params, Threshold};
+pub use headmotion::SceneFlow;
 pub use samples::{read_camera, Sample, SampleReader};
 pub use view::RecordingView;

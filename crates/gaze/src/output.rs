@@ -2,7 +2,8 @@
 //! renamed into place, so an interrupted run never leaves a half-written file.
 
 use crate::angles::Projection;
-use crate::detect::{detect, detect_file, estimate_noise, Label, Noise, Params, Threshold, Method};
+use crate::detect::{detect_file, estimate_noise_flow, Detector, EventBuilder, Label, Method, Noise, Params, Threshold};
+use crate::headmotion::SceneFlow;
 use crate::samples::Sample;
 use gazenav_data::{DataError, EventKind, EyeEvent, Recording, Result};
 use std::io::{BufWriter, Write};
@@ -84,15 +85,36 @@ pub fn label_file(samples: &Path, out: &Path, proj: Projection, params: Params) 
 
 /// Detects the events of a recording's gaze through its camera.
 pub fn detect_recording(rec: &Recording, params: Params) -> Result<Summary> {
+    detect_recording_flow(rec, params, None)
+}
+
+/// [`detect_recording`], with I-VT velocities compensated for head motion by `flow`
+/// ([`SceneFlow::from_recording`]).
+pub fn detect_recording_flow(rec: &Recording, params: Params, flow: Option<SceneFlow>) -> Result<Summary> {
     let samples: Vec<Sample> = rec.gaze()?.iter().map(Sample::from_gaze).collect();
     let proj = Projection::Camera(rec.meta.camera.clone());
     let ok = || samples.iter().map(|s| Ok::<_, DataError>(*s));
     let noise = match params.threshold {
-        Threshold::Adaptive { .. } if params.method == Method::Ivt => estimate_noise(ok(), &proj, &params)?,
+        Threshold::Adaptive { .. } if params.method == Method::Ivt => estimate_noise_flow(ok(), &proj, &params, flow.as_ref())?,
         _ => None,
     };
     let mut per_label = [0usize; 4];
-    let events = detect(ok(), proj, params, noise, |l| per_label[slot(l.label)] += 1)?;
+    let mut det = Detector::new(params, proj, noise);
+    if let Some(f) = flow {
+        det = det.with_flow(f);
+    }
+    let mut eb = EventBuilder::default();
+    for s in ok() {
+        det.push(&s?, &mut |l| {
+            per_label[slot(l.label)] += 1;
+            eb.push(&l);
+        });
+    }
+    det.finish(&mut |l| {
+        per_label[slot(l.label)] += 1;
+        eb.push(&l);
+    });
+    let events = eb.finish();
     Ok(Summary { samples: samples.len(), per_label, events, noise })
 }
 

@@ -4,8 +4,8 @@
 use anyhow::{bail, Context};
 use clap::Args;
 use gazenav_data::{open_dataset, EventKind};
-use gazenav_gaze::output::{detect_recording, label_file, write_events, Summary};
-use gazenav_gaze::{read_camera, Method, Params, Projection, Threshold};
+use gazenav_gaze::output::{detect_recording_flow, label_file, write_events, Summary};
+use gazenav_gaze::{read_camera, Method, Params, Projection, SceneFlow, Threshold};
 use std::path::PathBuf;
 
 /// Arguments of `gazenav events`.
@@ -43,6 +43,10 @@ pub struct EventsArgs {
     /// Minimum saccade amplitude, degrees.
     #[arg(long, default_value_t = 1.0)]
     pub min_saccade_deg: f64,
+    /// Dataset folder only: compensate I-VT velocities for head motion with the global scene flow
+    /// of each recording's frames (needs scene frames; slower).
+    #[arg(long)]
+    pub head_flow: bool,
 }
 
 impl EventsArgs {
@@ -84,11 +88,15 @@ pub fn run(a: EventsArgs) -> anyhow::Result<()> {
             bail!("{}: a dataset folder uses each recording's camera and writes its events.csv; --out, --camera and --deg-per-px are for a samples file", a.input.display());
         }
         for rec in open_dataset(&a.input)? {
-            let s = detect_recording(&rec, params.clone())?;
+            let flow = if a.head_flow { Some(SceneFlow::from_recording(&rec)?) } else { None };
+            let s = detect_recording_flow(&rec, params.clone(), flow)?;
             write_events(&rec, &s.events)?;
             print_summary(&rec.meta.id, &s);
         }
         return Ok(());
+    }
+    if a.head_flow {
+        bail!("{}: --head-flow needs a recording folder with scene frames, not a samples file", a.input.display());
     }
     let out = a.out.as_ref().with_context(|| format!("{}: --out LABELS.csv is required for a samples file", a.input.display()))?;
     let proj = match (&a.camera, a.deg_per_px) {
