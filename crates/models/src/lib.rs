@@ -7,6 +7,8 @@
 //! - [`attention`]: a pre-norm Transformer encoder that keeps attention weights, the attention
 //!   map `A_t` compared by the alignment losses, and the KL divergence between two maps.
 
+#![warn(missing_docs)]
+
 pub mod attention;
 pub mod device;
 pub mod efficientnet;

@@ -6,6 +6,8 @@
 //! - [`schedule`]: warm-up + cosine learning-rate schedule;
 //! - [`saliency`]: Semantic Saliency Matching (predicted gaze + tracked masks → `M_t`).
 
+#![warn(missing_docs)]
+
 pub mod clip;
 pub mod metrics;
 pub mod saliency;
