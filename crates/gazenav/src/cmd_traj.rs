@@ -1,16 +1,20 @@
 //! `gazenav traj ...`: trajectory prediction on ETH/UCY. The work is done by `gazenav_traj`;
 //! this module only parses arguments and prints.
 //!
-//! `traj eval` takes its predictor from the `predictor` argument group; today that is
-//! `--model {cv,linear}`. A trained model (`--run RUN`) joins the group as a second, mutually
-//! exclusive member, and `traj train` becomes a second variant of [`TrajCommand`].
+//! `traj eval` takes its predictor from the `predictor` argument group: a baseline
+//! (`--model {cv,linear}`) or a trained run (`--run RUN`, written by `traj train`), mutually
+//! exclusive. With `--json` both print `{"folds":[{"name","ade","fde"}],"mean":{"ade","fde"}}`;
+//! a trained run adds `"best_of_20"` (same layout) and `"samples"`.
 
 use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::{ArgGroup, Args, Subcommand, ValueEnum};
+use gazenav_models::DeviceChoice;
 use gazenav_traj::bench::render_table;
-use gazenav_traj::{eval_baseline, Baseline};
+use gazenav_traj::social::SocialLstmConfig;
+use gazenav_traj::train::{eval_run, train_folds, Bar, Progress, TrainConfig};
+use gazenav_traj::{eval_baseline, folds_for, Baseline};
 
 /// Arguments of `gazenav traj`.
 #[derive(Debug, Clone, Args)]
@@ -25,6 +29,62 @@ pub struct TrajArgs {
 pub enum TrajCommand {
     /// ADE/FDE on the held-out scene of each leave-one-scene-out fold.
     Eval(TrajEvalArgs),
+    /// Trains a model per leave-one-scene-out fold (on its train split, validating on val).
+    Train(TrajTrainArgs),
+}
+
+/// A trainable model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum TrainModelArg {
+    /// Social-LSTM (Alahi et al. 2016).
+    SocialLstm,
+}
+
+/// Arguments of `gazenav traj train`.
+#[derive(Debug, Clone, Args)]
+pub struct TrajTrainArgs {
+    /// ETH/UCY folder with <scene>/{train,val,test}/*.txt (e.g. ../shared/data/ethucy).
+    #[arg(long)]
+    pub data: PathBuf,
+    /// The model.
+    #[arg(long, value_enum, default_value = "social-lstm")]
+    pub model: TrainModelArg,
+    /// Which fold(s) to train (one model per fold, in RUN/<fold>/).
+    #[arg(long, value_enum)]
+    pub fold: FoldArg,
+    /// Run directory.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Total epochs (a resumed run continues up to this number).
+    #[arg(long, default_value_t = 30)]
+    pub epochs: usize,
+    /// Seed (initialisation, window order, sampling).
+    #[arg(long, default_value_t = 42)]
+    pub seed: u64,
+    /// Continue from the latest checkpoint in RUN/<fold>/.
+    #[arg(long)]
+    pub resume: bool,
+    /// AdamW learning rate.
+    #[arg(long, default_value_t = 1e-3)]
+    pub lr: f64,
+    /// Stop each fold after the first epoch that ends past this many minutes.
+    #[arg(long)]
+    pub max_minutes: Option<f64>,
+    /// Minimum agents per batch (whole windows are gathered until it is reached).
+    #[arg(long, default_value_t = 96)]
+    pub batch_agents: usize,
+    /// Validation windows scored per epoch (0: none; the last epoch is then kept).
+    #[arg(long, default_value_t = 400)]
+    pub val_windows: usize,
+    /// Train on at most this many (evenly spaced) training windows (quick runs).
+    #[arg(long)]
+    pub max_train_windows: Option<usize>,
+    /// Social pooling unit in metres (neighbourhood 32 units, 4x4 grid).
+    #[arg(long, default_value_t = 0.125)]
+    pub grid_unit: f64,
+    /// Device: flex (CPU), cuda[:N], wgpu.
+    #[arg(long, default_value = "flex")]
+    pub device: DeviceChoice,
 }
 
 /// A baseline predictor.
@@ -69,7 +129,7 @@ impl FoldArg {
 
 /// Arguments of `gazenav traj eval`.
 #[derive(Debug, Clone, Args)]
-#[command(group(ArgGroup::new("predictor").required(true).args(["model"])))]
+#[command(group(ArgGroup::new("predictor").required(true).args(["model", "run"])))]
 pub struct TrajEvalArgs {
     /// ETH/UCY folder with <scene>/{train,val,test}/*.txt (e.g. ../shared/data/ethucy).
     #[arg(long)]
@@ -77,6 +137,15 @@ pub struct TrajEvalArgs {
     /// Baseline predictor.
     #[arg(long, value_enum)]
     pub model: Option<ModelArg>,
+    /// A trained run directory (from `traj train`); its RUN/<fold>/best.bpk is evaluated.
+    #[arg(long)]
+    pub run: Option<PathBuf>,
+    /// Samples for the best-of-K figures of a trained run.
+    #[arg(long, default_value_t = 20)]
+    pub samples: usize,
+    /// Device for a trained run: flex (CPU), cuda[:N], wgpu.
+    #[arg(long, default_value = "flex")]
+    pub device: DeviceChoice,
     /// Which fold(s) to evaluate.
     #[arg(long, value_enum, default_value = "all")]
     pub fold: FoldArg,
@@ -89,11 +158,50 @@ pub struct TrajEvalArgs {
 pub fn run(args: TrajArgs) -> anyhow::Result<()> {
     match args.command {
         TrajCommand::Eval(a) => run_eval(a),
+        TrajCommand::Train(a) => run_train(a),
     }
 }
 
+fn run_train(a: TrajTrainArgs) -> anyhow::Result<()> {
+    let TrainModelArg::SocialLstm = a.model;
+    let device = a.device.device().map_err(anyhow::Error::msg)?;
+    let folds = folds_for(a.fold.name())?;
+    let mut net = SocialLstmConfig::default();
+    net.grid.unit_m = a.grid_unit;
+    let cfg = TrainConfig {
+        epochs: a.epochs,
+        lr: a.lr,
+        seed: a.seed,
+        max_minutes: a.max_minutes,
+        batch_agents: a.batch_agents,
+        val_windows: a.val_windows,
+        max_train_windows: a.max_train_windows,
+        ..TrainConfig::default()
+    };
+    let res = train_folds(&a.data, &folds, &a.out, &net, &cfg, a.resume, &device, &mut |f| Box::new(Bar::new(f)) as Box<dyn Progress>)?;
+    for (fold, st) in res {
+        let best = st.best.map_or("-".to_string(), |(ade, e)| format!("val ADE {ade:.3} at epoch {e}"));
+        let secs: f64 = st.history.iter().map(|h| h.secs).sum();
+        println!("{fold}: {} epochs ({secs:.0} s), best {best}", st.epoch);
+    }
+    Ok(())
+}
+
 fn run_eval(a: TrajEvalArgs) -> anyhow::Result<()> {
-    let model = a.model.context("--model is required")?;
+    if let Some(run) = &a.run {
+        let device = a.device.device().map_err(anyhow::Error::msg)?;
+        let folds = folds_for(a.fold.name())?;
+        let r = eval_run(&a.data, run, &folds, a.samples, &device)?;
+        if a.json {
+            println!("{}", serde_json::to_string(&r).context("serialising the results")?);
+        } else {
+            let det = gazenav_traj::BenchmarkResult { folds: r.folds.clone(), mean: r.mean };
+            print!("{}", render_table("social-lstm (deterministic)", &det));
+            print!("{}", render_table(&format!("social-lstm (best of {})", r.samples), &r.best_of_20));
+        }
+        return Ok(());
+    }
+    let model = a.model.context("--model or --run is required")?;
     let (baseline, name) = match model {
         ModelArg::Cv => (Baseline::Cv, "cv"),
         ModelArg::Linear => (Baseline::Linear, "linear"),

@@ -2,15 +2,25 @@
 //!
 //! - [`ethucy`]: the Social-GAN split of ETH/UCY, its loader and Social-GAN's 8 + 12 windows;
 //! - [`predict`]: the [`Predictor`] trait with constant-velocity and linear baselines;
-//! - [`bench`]: ADE/FDE and the leave-one-scene-out benchmark.
+//! - [`bench`]: ADE/FDE and the leave-one-scene-out benchmark;
+//! - [`social`]: Social-LSTM (Alahi et al. 2016), batched over all agents of several windows,
+//!   with the camera's own path as an optional extra agent;
+//! - [`skeleton`]: seed 001's skeleton-sequence GCN whose class scores enter Social-LSTM's
+//!   initial hidden state;
+//! - [`train`]: AdamW training with checkpoints and `--resume`, and the deterministic and
+//!   best-of-20 evaluation.
 //!
-//! [`eval_baseline`] is what `gazenav traj eval --model {cv,linear}` runs.
+//! [`eval_baseline`] is what `gazenav traj eval --model {cv,linear}` runs; [`train::train_folds`]
+//! and [`train::eval_run`] are `traj train` and `traj eval --run`.
 
 #![warn(missing_docs)]
 
 pub mod bench;
 pub mod ethucy;
 pub mod predict;
+pub mod skeleton;
+pub mod social;
+pub mod train;
 
 use std::path::{Path, PathBuf};
 

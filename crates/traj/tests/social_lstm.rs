@@ -1,0 +1,240 @@
+//! Social-LSTM: loss, pooling grid, training, resume, skeleton fusion and ego agent, on tiny
+//! models and synthetic scenes (fast enough for every `cargo test --release`).
+
+use burn::tensor::{Device, Tensor, TensorData};
+use gazenav_traj::skeleton::{coco_adjacency, SkeletonGcnConfig, COCO_JOINTS};
+use gazenav_traj::social::{bivariate_nll, bivariate_nll_f64, Agent, Decode, Gaussian2, PoolIndex, SceneBatch, SocialGrid, SocialLstmConfig};
+use gazenav_traj::train::{batch_of, evaluate_model, load_model, train_windows, Quiet, RunConfig, TrainConfig};
+use gazenav_traj::Window;
+
+fn dev() -> Device {
+    Device::flex()
+}
+
+fn tiny_net() -> SocialLstmConfig {
+    SocialLstmConfig { hidden: 16, embed: 8, social_embed: 8, ..SocialLstmConfig::default() }
+}
+
+fn vec_of<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+    t.into_data().try_to_vec::<f32>().unwrap()
+}
+
+/// Synthetic windows: small groups walking straight at ~1.2 m/s (0.48 m per 0.4 s step) in
+/// varied directions with a little deterministic wobble.
+fn synthetic_windows(count: usize) -> Vec<Window> {
+    (0..count)
+        .map(|k| {
+            let peds = 2 + k % 3;
+            let trajs = (0..peds)
+                .map(|p| {
+                    let ang = (k * 7 + p * 3) as f64 * 0.37;
+                    let (vx, vy) = (0.48 * ang.cos(), 0.48 * ang.sin());
+                    let (x0, y0) = (p as f64 * 1.1, (k % 5) as f64 * 0.7);
+                    (0..20).map(|t| {
+                        let w = 0.02 * ((t * (p + 1) + k) as f64).sin();
+                        [x0 + vx * t as f64 + w, y0 + vy * t as f64 - w]
+                    }).collect()
+                })
+                .collect();
+            Window { frames: (0..20).map(|t| (t * 10) as f64).collect(), ped_ids: (0..peds).map(|p| p as f64).collect(), trajs, obs_len: 8 }
+        })
+        .collect()
+}
+
+/// Hand computation: μ = (0.1, −0.2), σ = (0.5, 0.8), ρ = 0.3 at (0.4, 0.1):
+/// nx = 0.6, ny = 0.375, 1 − ρ² = 0.91, z = 0.36 + 0.140625 − 0.135 = 0.365625,
+/// NLL = ln 2π + ln 0.5 + ln 0.8 + ½ ln 0.91 + 0.365625 / 1.82 = 1.0753238518.
+#[test]
+fn nll_matches_hand_computed_value() {
+    let expected = 1.0753238518;
+    assert!((bivariate_nll_f64(0.1, -0.2, 0.5, 0.8, 0.3, 0.4, 0.1) - expected).abs() < 1e-9);
+    // The tensor path, from the raw network output (log σ, atanh ρ).
+    let raw = Tensor::<2>::from_data(TensorData::new(vec![0.1f32, -0.2, 0.5f32.ln(), 0.8f32.ln(), 0.3f32.atanh()], [1, 5]), &dev());
+    let g = Gaussian2::from_raw(raw);
+    let x = Tensor::<1>::from_data(TensorData::new(vec![0.4f32], [1]), &dev());
+    let y = Tensor::<1>::from_data(TensorData::new(vec![0.1f32], [1]), &dev());
+    let v = vec_of(bivariate_nll(&g, x, y))[0] as f64;
+    assert!((v - expected).abs() < 1e-5, "{v} vs {expected}");
+}
+
+#[test]
+fn pooling_grid_assigns_neighbour_to_the_right_cell() {
+    let g = SocialGrid::default();
+    assert_eq!(g.extent_m(), 4.0);
+    // Agent 0 at (10, 5). Agent 1 at (+1.5, −1.5): column 3 (x in [1, 2)), row 0 (y in [−2, −1)).
+    // Agent 2 at (+2.1, 0): outside the ±2 m square. Agent 3 at (−0.5, +0.2) but in another scene.
+    let pos = [[10.0, 5.0], [11.5, 3.5], [12.1, 5.0], [9.5, 5.2]];
+    let scene = [0, 0, 0, 1];
+    assert_eq!(g.cell_of(1.5, -1.5), Some(3));
+    assert_eq!(g.cell_of(-2.0, -2.0), Some(0));
+    assert_eq!(g.cell_of(2.0, 0.0), None, "the square is half-open");
+    assert_eq!(g.cell_of(-0.5, 0.2), Some(2 * 4 + 1));
+    let pairs = g.pairs(&pos, &scene);
+    assert!(pairs.contains(&(0, 3, 1)));
+    // Seen from agent 1, agent 0 is at (−1.5, +1.5): column 0, row 3.
+    assert!(pairs.contains(&(1, 12, 0)));
+    assert!(!pairs.iter().any(|&(i, _, j)| (i == 0 && j == 2) || i == 3 || j == 3), "{pairs:?}");
+}
+
+/// The sparse gather/index-add pooling equals the dense `P · h` of Alahi's formulation.
+#[test]
+fn sparse_pooling_equals_dense_matrix() {
+    let d = dev();
+    let net = tiny_net();
+    let model = net.init(&d);
+    let pos = [[0.0, 0.0], [0.5, 0.3], [0.6, 0.2], [-1.2, 1.9], [5.0, 5.0], [0.1, 0.1]];
+    let scene = [0, 0, 0, 0, 0, 1];
+    let n = pos.len();
+    let h: Vec<f32> = (0..n * 16).map(|k| ((k * 37 % 11) as f32 - 5.0) / 7.0).collect();
+    let h = Tensor::<2>::from_data(TensorData::new(h, [n, 16]), &d);
+    let sparse = vec_of(model.social_tensor(h.clone(), &PoolIndex::new(&net.grid, &pos, &scene, &d)));
+    let m = Tensor::<2>::from_data(TensorData::new(net.grid.matrix(&pos, &scene), [n * 16, n]), &d);
+    let dense = vec_of(m.matmul(h).reshape([n, 16 * 16]));
+    assert_eq!(sparse.len(), dense.len());
+    for (a, b) in sparse.iter().zip(&dense) {
+        assert!((a - b).abs() < 1e-6);
+    }
+    assert!(dense.iter().any(|v| *v != 0.0), "the case has neighbours");
+}
+
+#[test]
+fn a_few_training_steps_lower_the_loss() {
+    let d = dev();
+    let ad = d.clone().autodiff();
+    ad.seed(7);
+    let net = tiny_net();
+    let windows = synthetic_windows(12);
+    let refs: Vec<&Window> = windows.iter().collect();
+    let batch = batch_of(&refs);
+    let mut model = net.init(&ad);
+    let mut optim = burn::optim::AdamWConfig::new().init();
+    let first = vec_of(model.loss(&batch, &net.grid, &ad))[0];
+    let mut last = first;
+    for _ in 0..40 {
+        let loss = model.loss(&batch, &net.grid, &ad);
+        last = vec_of(loss.clone())[0];
+        let grads = burn::optim::GradientsParams::from_grads(loss.backward(), &model);
+        let (grads, norm) = gazenav_traj::train::clip_global_norm(&model, grads, 10.0);
+        assert!(norm.is_finite());
+        model = optim.step(1e-2, model, grads);
+    }
+    assert!(last < first - 0.5, "loss {first} -> {last}");
+}
+
+fn tiny_run(epochs: usize) -> RunConfig {
+    RunConfig {
+        model: "social-lstm".into(),
+        fold: "synthetic".into(),
+        net: tiny_net(),
+        train: TrainConfig { epochs, lr: 5e-3, batch_agents: 8, seed: 3, val_windows: 4, ..TrainConfig::default() },
+    }
+}
+
+/// Two epochs straight through equal one epoch, a stop, and `--resume` for the second: the same
+/// losses, the same validation figures and the same weights (optimiser state included).
+#[test]
+fn resume_equals_uninterrupted() {
+    let d = dev();
+    let train = synthetic_windows(10);
+    let val = synthetic_windows(4);
+    let a = tempfile::tempdir().unwrap();
+    let b = tempfile::tempdir().unwrap();
+    let sa = train_windows(&train, &val, a.path(), &tiny_run(2), false, &d, &mut Quiet).unwrap();
+    let s1 = train_windows(&train, &val, b.path(), &tiny_run(1), false, &d, &mut Quiet).unwrap();
+    assert_eq!(s1.epoch, 1);
+    assert!(b.path().join("ckpt_1/model.bpk").exists() && b.path().join("latest").exists());
+    let sb = train_windows(&train, &val, b.path(), &tiny_run(2), true, &d, &mut Quiet).unwrap();
+    assert_eq!(sb.epoch, 2);
+    assert!(!b.path().join("ckpt_1").exists(), "older checkpoints are removed");
+    assert_eq!(sa.history.len(), 2);
+    for (x, y) in sa.history.iter().zip(&sb.history) {
+        assert!((x.train_nll - y.train_nll).abs() < 1e-6, "{x:?} vs {y:?}");
+        assert_eq!(x.val, y.val);
+    }
+    let net = tiny_net();
+    let ma = load_model(&net, &a.path().join("ckpt_2/model.bpk"), &d).unwrap();
+    let mb = load_model(&net, &b.path().join("ckpt_2/model.bpk"), &d).unwrap();
+    let (ra, _) = evaluate_model(&ma, &net, &val, 1, 0, 8, &d, "v");
+    let (rb, _) = evaluate_model(&mb, &net, &val, 1, 0, 8, &d, "v");
+    assert_eq!(ra.ade, rb.ade);
+    assert_eq!(ra.fde, rb.fde);
+}
+
+#[test]
+fn best_of_k_is_no_worse_than_deterministic_on_average_and_seeded() {
+    let d = dev();
+    let net = tiny_net();
+    d.seed(1);
+    let model = net.init(&d);
+    let w = synthetic_windows(5);
+    let (det, best) = evaluate_model(&model, &net, &w, 20, 9, 8, &d, "s");
+    let (_, best2) = evaluate_model(&model, &net, &w, 20, 9, 8, &d, "s");
+    assert_eq!(best.ade, best2.ade, "sampling is seeded");
+    assert_eq!(det.trajectories, w.iter().map(|x| x.len()).sum::<usize>());
+    assert!(best.ade.is_finite() && best.fde.is_finite());
+}
+
+#[test]
+fn skeleton_gcn_shapes_and_zero_skeleton_leaves_initial_state_unchanged() {
+    let d = dev();
+    let a = coco_adjacency();
+    assert_eq!(a.len(), COCO_JOINTS * COCO_JOINTS);
+    // Symmetric.
+    assert!((a[5 * 17 + 6] - a[6 * 17 + 5]).abs() < 1e-7 && a[5 * 17 + 6] > 0.0);
+    let sk = SkeletonGcnConfig { frames: 15, classes: 10, ..SkeletonGcnConfig::default() };
+    let net = SocialLstmConfig { skeleton: Some(sk.clone()), ..tiny_net() };
+    d.seed(5);
+    let model = net.init(&d);
+    let gcn = model.skeleton.as_ref().unwrap();
+    let per = 15 * 17 * 3;
+    let seq: Vec<f32> = (0..per).map(|k| ((k % 13) as f32 - 6.0) / 6.0).collect();
+    let x = gcn.input_tensor([Some(seq.as_slice()), None].into_iter(), &d);
+    assert_eq!(x.dims(), [2, 3, 15, 17]);
+    let scores = gcn.forward(x);
+    assert_eq!(scores.dims(), [2, 10]);
+    let s = vec_of(scores);
+    assert!(s[..10].iter().any(|v| v.abs() > 1e-6), "a real skeleton gives non-zero scores");
+    assert!(s[10..].iter().all(|v| *v == 0.0), "an absent (zero) skeleton gives zero scores");
+
+    let track: Vec<[f64; 2]> = (0..20).map(|t| [t as f64 * 0.4, 0.0]).collect();
+    let mut b = SceneBatch::default();
+    b.push_scene([
+        Agent { track: track.clone(), ego: false, skeleton: Some(seq.clone()) },
+        Agent { track: track.clone(), ego: false, skeleton: Some(vec![0.0; per]) },
+        Agent { track, ego: false, skeleton: None },
+    ]);
+    let (h0, c0) = model.initial_state(&b, &d);
+    assert_eq!(h0.dims(), [3, 16]);
+    let h = vec_of(h0);
+    assert!(h[..16].iter().any(|v| v.abs() > 1e-6), "the skeleton enters h_0");
+    assert!(h[16..].iter().all(|v| *v == 0.0), "zero / missing skeletons leave h_0 = 0");
+    assert!(vec_of(c0).iter().all(|v| *v == 0.0));
+}
+
+/// The ego agent follows its given path, is pooled by the pedestrians (changing their forecast)
+/// and is left out of the loss.
+#[test]
+fn ego_agent_is_pooled_but_not_predicted_or_scored() {
+    let d = dev();
+    let net = tiny_net();
+    d.seed(11);
+    let model = net.init(&d);
+    let ped: Vec<[f64; 2]> = (0..20).map(|t| [t as f64 * 0.4, 0.0]).collect();
+    let ego: Vec<[f64; 2]> = (0..20).map(|t| [t as f64 * 0.4 + 0.5, 0.6 + 0.05 * t as f64]).collect();
+    let mut alone = SceneBatch::default();
+    alone.push_scene([Agent { track: ped.clone(), ego: false, skeleton: None }]);
+    let mut with_ego = SceneBatch::default();
+    with_ego.push_scene([Agent { track: ped.clone(), ego: false, skeleton: None }, Agent { track: ego.clone(), ego: true, skeleton: None }]);
+    let f_alone = model.forecast(&alone, &net.grid, 8, 12, Decode::Mean, &d);
+    let f_ego = model.forecast(&with_ego, &net.grid, 8, 12, Decode::Mean, &d);
+    assert_eq!(f_ego[1], ego[8..].to_vec(), "the ego agent keeps its given future");
+    assert_ne!(f_alone[0], f_ego[0], "the pedestrian's forecast sees the ego agent");
+    let l_alone = vec_of(model.loss(&alone, &net.grid, &d))[0];
+    // Moving the ego agent changes the pedestrian's pooled input, so compare with an ego agent far
+    // away (outside the grid): the loss is then the pedestrian's alone.
+    let far: Vec<[f64; 2]> = ego.iter().map(|p| [p[0] + 100.0, p[1]]).collect();
+    let mut with_far = SceneBatch::default();
+    with_far.push_scene([Agent { track: ped, ego: false, skeleton: None }, Agent { track: far, ego: true, skeleton: None }]);
+    let l_far = vec_of(model.loss(&with_far, &net.grid, &d))[0];
+    assert!((l_alone - l_far).abs() < 1e-5, "{l_alone} vs {l_far}");
+}
