@@ -1,1 +1,33 @@
-//! gazenav sim stage.
+//! gazenav sim stage: the project's built-in data.
+//!
+//! A crowd moved by the Social Force Model ([`sfm`], [`crowd`]) in streets and a plaza
+//! ([`scene`]); an ego-walker driven by a [`ego::Controller`] — the scripted GazeNav behaviours
+//! Following, Overtaking and Crossing ([`behaviour`]) or, later, a trained policy; a human-like
+//! eye at 200 Hz ([`gaze`]) that fixates what the walker's decisions depend on, which the walker
+//! acts on only a reaction latency later; a head-mounted camera ([`head`]) and a software
+//! renderer with exact instance masks ([`render`]). Recordings are written in the GazeNav format
+//! through `gazenav_data::RecordingWriter` ([`record`]); datasets and the default preset are in
+//! [`preset`]. Same seed and configuration give byte-identical files. See `docs/sim.md`.
+
+pub mod behaviour;
+pub mod config;
+pub mod crowd;
+pub mod ego;
+pub mod gaze;
+pub mod geom;
+pub mod head;
+pub mod overlay;
+pub mod participant;
+pub mod preset;
+pub mod record;
+pub mod render;
+pub mod scene;
+pub mod sfm;
+pub mod stats;
+pub mod world;
+
+pub use config::SimConfig;
+pub use ego::{Command, Controller, Observation};
+pub use preset::{plan, preset_default, simulate_dataset, DatasetSpec};
+pub use record::simulate_recording;
+pub use world::World;

@@ -1,0 +1,167 @@
+//! Crossing: walk across a perpendicular flow at ≈ 1.0 m/s, passing behind moving pedestrians.
+//!
+//! When a pedestrian whose path will cut the walker's is *perceived* (fixated, then processed
+//! after the reaction latency), the walker slows and aims at a point behind it — which turns it
+//! opposite to that pedestrian's lateral motion, as GazeNav's participants did (Fig. 4c). Once
+//! the pedestrian has passed, the walker turns back towards the far side. At a building front it
+//! turns round and crosses again.
+
+use super::percept::Percepts;
+use super::steer::turn_towards;
+use crate::ego::{Command, Controller, Interest, Observation, Role};
+use crate::geom::{wrap_angle, V2};
+
+/// Settings of the crossing behaviour.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CrossingParams {
+    /// Crossing speed, m/s.
+    pub speed: f64,
+    /// Speed factor while passing behind someone.
+    pub yield_factor: f64,
+    /// Clearance behind a crossing pedestrian, metres.
+    pub clearance_m: f64,
+    /// Largest veer from the crossing direction, degrees.
+    pub max_veer_deg: f64,
+    /// Fastest turn when reacting, °/s.
+    pub react_rate_deg_s: f64,
+    /// Turn rate when heading back to the crossing direction, °/s.
+    pub return_rate_deg_s: f64,
+    /// Smallest veer when passing behind someone, degrees.
+    pub min_veer_deg: f64,
+    /// Largest single veer step when passing behind someone, degrees.
+    pub max_step_deg: f64,
+    /// How long a veer is held before heading back, s.
+    pub hold_s: f64,
+    /// Reaction latency from fixation to action, s.
+    pub latency_s: f64,
+}
+
+impl Default for CrossingParams {
+    fn default() -> Self {
+        CrossingParams {
+            speed: 1.12,
+            yield_factor: 0.85,
+            clearance_m: 1.1,
+            max_veer_deg: 60.0,
+            react_rate_deg_s: 150.0,
+            return_rate_deg_s: 60.0,
+            min_veer_deg: 20.0,
+            max_step_deg: 35.0,
+            hold_s: 0.6,
+            latency_s: 0.3,
+        }
+    }
+}
+
+/// The crossing controller.
+pub struct Crossing {
+    /// Settings.
+    pub params: CrossingParams,
+    percepts: Percepts,
+    /// +1 crossing towards +y, −1 towards −y.
+    goal_sign: f64,
+    yield_to: Option<u32>,
+    veer: f64,
+    yielding_until: f64,
+    last_t: f64,
+    interests: Vec<Interest>,
+}
+
+impl Crossing {
+    /// A walker about to cross towards `goal_sign` (±1 along y).
+    pub fn new(params: CrossingParams, goal_sign: f64) -> Crossing {
+        Crossing { percepts: Percepts::new(params.latency_s), params, goal_sign, yield_to: None, veer: 0.0, yielding_until: 0.0, last_t: 0.0, interests: Vec::new() }
+    }
+
+    /// Lateral position of `p` at the time the walker reaches its depth, relative to the
+    /// crossing line through the walker (positive: left).
+    fn conflict(&self, rel: V2, vel: V2, goal: V2) -> (f64, f64, f64, f64) {
+        let along = rel.dot(goal);
+        let lat = rel.dot(goal.left());
+        let v_lat = vel.dot(goal.left());
+        let t_arrive = along.max(0.0) / self.params.speed;
+        (along, lat, lat + v_lat * t_arrive, v_lat)
+    }
+}
+
+/// Whether a pedestrian (ahead `along`, beside `lat`, moving sideways at `v_lat`) is about to cut
+/// the walker's path: it moves across, is still coming towards the path (or on it) and will be
+/// near it when the walker gets there.
+fn threat(along: f64, lat: f64, lat_arrive: f64, v_lat: f64) -> bool {
+    let approaching = lat * v_lat < 0.0 || lat.abs() < 0.6;
+    let soon = lat.abs() / v_lat.abs().max(1e-6) < 6.0;
+    along > 0.3 && along < 10.0 && v_lat.abs() > 0.25 && approaching && soon && lat_arrive.abs() < 3.0
+}
+
+impl Controller for Crossing {
+    fn command(&mut self, obs: &Observation) -> Command {
+        let p = self.params;
+        self.last_t = obs.t;
+        let ego = obs.ego;
+        self.percepts.update(obs);
+        let hw = obs.scene.half_width;
+        if ego.pos.y * self.goal_sign > hw - 1.6 {
+            self.goal_sign = -self.goal_sign;
+            self.yield_to = None;
+        }
+        let goal = V2::new(0.0, self.goal_sign);
+        let heading = ego.heading;
+        let turning = wrap_angle(heading - goal.angle()).abs() > 1.0;
+        // Decisions on what has just been seen.
+        // The latest pedestrian seen whose path cuts the walker's is the one to pass behind.
+        for id in self.percepts.take_fresh() {
+            let Some(pc) = self.percepts.get(id) else { continue };
+            let (along, lat, lat_arrive, v_lat) = self.conflict(pc.pos_at(obs.t) - ego.pos, pc.vel, goal);
+            if !turning && threat(along, lat, lat_arrive, v_lat) {
+                self.yield_to = Some(id);
+            }
+        }
+        let mut speed = p.speed;
+        let mut target = goal.angle();
+        let mut rate = p.return_rate_deg_s;
+        let max = p.max_veer_deg.to_radians();
+        if let Some(id) = self.yield_to {
+            match self.percepts.get(id) {
+                Some(pc) if (pc.pos_at(obs.t) - ego.pos).dot(goal) > 0.2 && (pc.pos_at(obs.t) - ego.pos).dot(goal.left()) * pc.vel.dot(goal.left()) < 0.6 => {
+                    // Aim behind it: at least a minimum veer away from its motion, more if the
+                    // point behind it needs more; never turning towards its motion.
+                    let now = pc.pos_at(obs.t);
+                    let behind = now - pc.vel.unit() * p.clearance_m;
+                    let away = -pc.vel.dot(goal.left()).signum();
+                    let needed = wrap_angle((behind - ego.pos).angle() - heading) * away;
+                    let step = needed.clamp(p.min_veer_deg.to_radians(), p.max_step_deg.to_radians());
+                    let dev = wrap_angle(heading - goal.angle()) + away * step;
+                    self.veer = dev.clamp(-max, max);
+                    self.yield_to = None;
+                    self.yielding_until = obs.t + p.hold_s;
+                }
+                _ => self.yield_to = None,
+            }
+        }
+        if obs.t < self.yielding_until {
+            target = goal.angle() + self.veer;
+            speed *= p.yield_factor;
+            rate = p.react_rate_deg_s;
+        }
+        // Turning round at a building front is a fast, deliberate turn.
+        if turning {
+            rate = rate.max(p.react_rate_deg_s);
+        }
+        let heading = turn_towards(heading, target, rate.to_radians(), super::steer::LEAD_S);
+        // What the decision depends on: pedestrians ahead whose paths cut the walker's.
+        self.interests.clear();
+        for v in obs.visible {
+            let (along, lat, lat_arrive, v_lat) = self.conflict(v.pos - ego.pos, v.vel, goal);
+            if threat(along, lat, lat_arrive, v_lat) {
+                // The most urgent crossing draws the eye most: weight by the time to reach it.
+                let w = 1.0 + 8.0 * (-along / p.speed / 1.5).exp();
+                self.interests.push(Interest { ped: v.id, weight: w, role: Role::CrossingThreat });
+            }
+        }
+        Command::Velocity(V2::from_angle(heading) * speed)
+    }
+
+    fn interests(&self) -> Vec<Interest> {
+        self.interests.clone()
+    }
+}

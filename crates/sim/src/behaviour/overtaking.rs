@@ -1,0 +1,149 @@
+//! Overtaking: walk fast (≈ 1.6 m/s) in a same-direction crowd, choosing a slower pedestrian to
+//! pass and the side with the larger gap.
+//!
+//! Candidates are noticed in peripheral view; the decision to pass — and on which side — is made
+//! when the candidate has been looked at (its percept arrives), using the gap neighbours' states.
+//! Without a free gap the walker slows behind the slower pedestrian until one opens.
+
+use super::percept::Percepts;
+use super::steer::{lane_heading, turn_towards};
+use crate::ego::{Command, Controller, Interest, Observation, PedObs, Role};
+use crate::geom::V2;
+
+/// Settings of the overtaking behaviour.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct OvertakingParams {
+    /// Desired speed, m/s.
+    pub speed: f64,
+    /// Sideways distance at which a pedestrian is passed, metres.
+    pub pass_offset_m: f64,
+    /// Pedestrians slower than the desired speed by this much are worth passing, m/s.
+    pub slower_by: f64,
+    /// Smallest free space needed at the passing point, metres.
+    pub min_gap_m: f64,
+    /// Reaction latency, s.
+    pub latency_s: f64,
+}
+
+impl Default for OvertakingParams {
+    fn default() -> Self {
+        OvertakingParams { speed: 1.72, pass_offset_m: 0.9, slower_by: 0.2, min_gap_m: 0.8, latency_s: 0.3 }
+    }
+}
+
+/// The overtaking controller.
+pub struct Overtaking {
+    /// Settings.
+    pub params: OvertakingParams,
+    percepts: Percepts,
+    dir: V2,
+    candidate: Option<u32>,
+    passing: Option<(u32, f64)>,
+    lane_y: Option<f64>,
+    last_t: f64,
+    interests: Vec<Interest>,
+}
+
+impl Overtaking {
+    /// A walker overtaking along `dir_x` (±1).
+    pub fn new(params: OvertakingParams, dir_x: f64) -> Overtaking {
+        Overtaking {
+            percepts: Percepts::new(params.latency_s),
+            params,
+            dir: V2::new(dir_x.signum(), 0.0),
+            candidate: None,
+            passing: None,
+            lane_y: None,
+            last_t: 0.0,
+            interests: Vec::new(),
+        }
+    }
+
+    /// Free space around the passing point beside `target` on `side` (+1 left), over the next second.
+    fn free_space(&self, obs: &Observation, target: V2, side: f64) -> (f64, Option<u32>) {
+        let g = self.dir;
+        let gap = target + g.left() * (side * self.params.pass_offset_m) + g * 0.5;
+        let wall = obs.scene.half_width - (gap.dot(g.left())).abs() - 0.3;
+        let mut best = (wall.max(0.0), None);
+        for v in obs.visible {
+            let d = (v.pos + v.vel * 1.0 - gap - g * (self.params.speed * 1.0)).norm();
+            if d < best.0 && (v.pos - target).norm() > 0.05 {
+                best = (d, Some(v.id));
+            }
+        }
+        best
+    }
+}
+
+impl Controller for Overtaking {
+    fn command(&mut self, obs: &Observation) -> Command {
+        let p = self.params;
+        self.last_t = obs.t;
+        let ego = obs.ego;
+        let g = self.dir;
+        self.percepts.update(obs);
+        let local = |q: V2| V2::new((q - ego.pos).dot(g), (q - ego.pos).dot(g.left()));
+        let ego_lat = ego.pos.dot(g.left());
+        let lane = *self.lane_y.get_or_insert(ego_lat);
+        let in_lane = |v: &PedObs| {
+            let l = local(v.pos);
+            l.x > 1.0 && l.x < 10.0 && (v.pos.dot(g.left()) - lane).abs() < 0.9 && v.vel.dot(g) < p.speed - p.slower_by
+        };
+        // The slower pedestrian ahead in the lane (peripheral), nearest first.
+        self.candidate = obs.visible.iter().filter(|v| in_lane(v)).min_by(|a, b| local(a.pos).x.total_cmp(&local(b.pos).x)).map(|v| v.id);
+        let fresh = self.percepts.take_fresh();
+        if let Some(c) = self.candidate {
+            if self.passing.is_none() && fresh.contains(&c) {
+                if let Some(pc) = self.percepts.get(c) {
+                    let now = pc.pos_at(obs.t);
+                    let (l, _) = self.free_space(obs, now, 1.0);
+                    let (r, _) = self.free_space(obs, now, -1.0);
+                    let side = if l > r { 1.0 } else { -1.0 };
+                    if l.max(r) > p.min_gap_m {
+                        self.passing = Some((c, side));
+                        self.lane_y = Some(now.dot(g.left()) + side * p.pass_offset_m);
+                    }
+                }
+            }
+        }
+        if let Some((id, _)) = self.passing {
+            let done = match obs.ped(id) {
+                Some(v) => local(v.pos).x < -0.8,
+                None => true,
+            };
+            if done {
+                self.passing = None;
+            }
+        }
+        // Speed: blocked behind the candidate unless passing it.
+        let mut speed = p.speed;
+        if self.passing.is_none() {
+            if let Some(pc) = self.candidate.and_then(|c| self.percepts.get(c)) {
+                let gap = local(pc.pos_at(obs.t)).x;
+                speed = (pc.vel.dot(g) + 0.8 * (gap - 1.4)).clamp(0.3, p.speed);
+            }
+        }
+        let hw = obs.scene.half_width - 0.6;
+        let lane = self.lane_y.unwrap_or(ego_lat).clamp(-hw, hw);
+        self.lane_y = Some(lane);
+        let target = lane_heading(g, ego_lat, lane, 2.0, 0.6);
+        let heading = turn_towards(ego.heading, target, 70f64.to_radians(), super::steer::LEAD_S);
+        self.interests.clear();
+        let focus = self.passing.map(|x| x.0).or(self.candidate);
+        if let Some(id) = focus {
+            self.interests.push(Interest { ped: id, weight: 4.0, role: Role::PassTarget });
+            if let Some(v) = obs.ped(id) {
+                for side in [1.0, -1.0] {
+                    if let (_, Some(n)) = self.free_space(obs, v.pos, side) {
+                        self.interests.push(Interest { ped: n, weight: 1.5, role: Role::GapNeighbour });
+                    }
+                }
+            }
+        }
+        Command::Velocity(V2::from_angle(heading) * speed)
+    }
+
+    fn interests(&self) -> Vec<Interest> {
+        self.interests.clone()
+    }
+}

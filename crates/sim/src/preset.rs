@@ -1,0 +1,114 @@
+//! Datasets: several recordings per scenario over several scenes and participants, one
+//! recording per (scenario, scene, participant) chunk so that a split by recording is possible.
+
+use crate::config::SimConfig;
+use crate::geom::hash01;
+use crate::participant::Participant;
+use crate::record::simulate_recording;
+use crate::scene::Scene;
+use gazenav_data::Scenario;
+use std::path::{Path, PathBuf};
+
+/// One planned recording.
+#[derive(Debug, Clone)]
+pub struct PlannedRecording {
+    /// Recording id (folder name).
+    pub id: String,
+    /// Its configuration.
+    pub config: SimConfig,
+}
+
+/// How to build a dataset.
+#[derive(Debug, Clone)]
+pub struct DatasetSpec {
+    /// Scenarios to simulate.
+    pub scenarios: Vec<Scenario>,
+    /// Simulated minutes per scenario.
+    pub minutes_per_scenario: f64,
+    /// Length of one recording, s (the last one of a scenario may be shorter).
+    pub chunk_s: f64,
+    /// Number of simulated participants (cycled over the recordings).
+    pub participants: usize,
+    /// Frame size.
+    pub width: u32,
+    /// Frame height.
+    pub height: u32,
+    /// Dataset seed.
+    pub seed: u64,
+}
+
+/// Scenes used for each scenario, cycled over its recordings: streets 6–15 m wide and the plaza.
+/// Crossing uses the wide places, where a crossing takes long enough to meet traffic.
+pub fn scenes_for(s: Scenario) -> &'static [&'static str] {
+    match s {
+        Scenario::Crossing => &["street-15m", "plaza", "street-12m"],
+        Scenario::Overtaking => &["street-10m", "street-12m", "street-8m", "plaza"],
+        _ => &["street-10m", "street-8m", "plaza", "street-12m", "street-6m"],
+    }
+}
+
+/// The recordings of a dataset, in a fixed order.
+pub fn plan(spec: &DatasetSpec) -> Vec<PlannedRecording> {
+    let mut out = Vec::new();
+    for (si, &scenario) in spec.scenarios.iter().enumerate() {
+        let total = spec.minutes_per_scenario * 60.0;
+        let n = (total / spec.chunk_s).ceil().max(1.0) as usize;
+        let scenes = scenes_for(scenario);
+        for k in 0..n {
+            let dur = (total - k as f64 * spec.chunk_s).min(spec.chunk_s);
+            if dur < 1.0 {
+                break;
+            }
+            let seed = (hash01(spec.seed, (si * 1000 + k) as i64, 77) * (1u64 << 53) as f64) as u64;
+            let scene_name = scenes[k % scenes.len()];
+            let scene = Scene::by_name(scene_name, seed ^ 0xABCD).expect("known scene");
+            let participant = Participant::generate((k + si) % spec.participants.max(1), spec.seed);
+            let mut config = SimConfig::new(scenario, scene, participant, dur, seed);
+            config.width = spec.width;
+            config.height = spec.height;
+            let id = format!("{}-{}-{}-{:02}", scenario.name(), scene_name, config.participant.id, k + 1);
+            out.push(PlannedRecording { id, config });
+        }
+    }
+    out
+}
+
+/// Simulates every planned recording into `out`. `progress(done_s, total_s)` reports simulated
+/// seconds.
+pub fn simulate_dataset(out: &Path, plan: &[PlannedRecording], progress: &mut dyn FnMut(f64, f64)) -> anyhow::Result<Vec<PathBuf>> {
+    let total: f64 = plan.iter().map(|p| p.config.duration_s).sum();
+    let mut done = 0.0;
+    let mut dirs = Vec::new();
+    for p in plan {
+        dirs.push(simulate_recording(out, &p.id, &p.config, &mut |dt| {
+            done += dt;
+            progress(done, total);
+        })?);
+    }
+    Ok(dirs)
+}
+
+/// The named default preset: 3 minutes per scenario in 36 s recordings (5 per scenario, 15 in
+/// all), over 3–5 scenes and 4 participants, at 160×120 and 30 Hz.
+pub fn default_spec(seed: u64) -> DatasetSpec {
+    DatasetSpec {
+        scenarios: Scenario::GAZENAV.to_vec(),
+        minutes_per_scenario: 3.0,
+        chunk_s: 36.0,
+        participants: 4,
+        width: 160,
+        height: 120,
+        seed,
+    }
+}
+
+/// Generates the default dataset (see [`default_spec`]) into `out_dir`; `progress(done_s,
+/// total_s)` reports simulated seconds. Returns the recording folders.
+pub fn preset_default(out_dir: &Path, seed: u64, progress: &mut dyn FnMut(f64, f64)) -> anyhow::Result<Vec<PathBuf>> {
+    simulate_dataset(out_dir, &plan(&default_spec(seed)), progress)
+}
+
+/// Preset by name (only `default` so far).
+pub fn preset_spec(name: &str, seed: u64) -> Option<DatasetSpec> {
+    (name == "default").then(|| default_spec(seed))
+}

@@ -1,0 +1,93 @@
+//! Writing simulated recordings through `gazenav_data::RecordingWriter`, streaming every frame
+//! and sample to disk as it is produced (memory does not grow with duration).
+
+use crate::config::SimConfig;
+use crate::world::World;
+use anyhow::Context;
+use gazenav_data::{AgentState, FrameAgents, FrameInstances, FrameStamp, Instance, Meta, Position, RecordingWriter, Rle};
+use std::path::{Path, PathBuf};
+
+/// Rounds to millimetres (mm/s): the files stay small and the precision is far below any use.
+fn mm(v: f64) -> f64 {
+    (v * 1000.0).round() / 1000.0
+}
+
+/// The `source` object of `meta.json` for a configuration.
+pub fn source_json(cfg: &SimConfig) -> serde_json::Value {
+    serde_json::json!({
+        "kind": "simulator",
+        "generator": concat!("gazenav-sim ", env!("CARGO_PKG_VERSION")),
+        "seed": cfg.seed,
+        "config": cfg,
+    })
+}
+
+/// Simulates one recording `id` into dataset folder `out` and returns its folder.
+/// `progress` is called after every frame with the simulated seconds since the last call.
+pub fn simulate_recording(out: &Path, id: &str, cfg: &SimConfig, progress: &mut dyn FnMut(f64)) -> anyhow::Result<PathBuf> {
+    let mut world = World::new(cfg.clone());
+    let mut meta = Meta::new(id, cfg.scenario, world.cam.clone(), 0);
+    meta.participant = cfg.participant.id.clone();
+    meta.scene = cfg.scene.name.clone();
+    meta.source = source_json(cfg);
+    let mut w = RecordingWriter::create(out, meta).with_context(|| format!("creating recording {id}"))?;
+    let ticks = (cfg.duration_s * crate::config::GAZE_HZ as f64).round() as u64;
+    let mut next_frame = 0u64;
+    let mut last_report = 0i64;
+    while world.tick() < ticks {
+        // Physics and gaze first, so the frame shows this tick's state.
+        let sample = world.step_gaze();
+        let t_ns = world.t_ns();
+        if world.tick() == world.frame_tick(next_frame) {
+            let index = next_frame as u32;
+            let (width, height) = (cfg.width, cfg.height);
+            let frame = world.render();
+            w.frame_image(index, frame.image)?;
+            let instances: Vec<Instance> = frame
+                .masks
+                .iter()
+                .map(|m| Instance {
+                    track_id: Some(m.id),
+                    bbox: [m.bbox[0] as f64, m.bbox[1] as f64, (m.bbox[2] - m.bbox[0] + 1) as f64, (m.bbox[3] - m.bbox[1] + 1) as f64],
+                    mask: Rle { height, width, counts: m.counts.clone() }.to_json(),
+                    ground: None,
+                    velocity: None,
+                })
+                .collect();
+            let mut instances = instances;
+            for (inst, v) in instances.iter_mut().zip(world.visible()) {
+                debug_assert_eq!(inst.track_id, Some(v.id));
+                inst.ground = Some([mm(v.pos.x), mm(v.pos.y)]);
+                inst.velocity = Some([mm(v.vel.x), mm(v.vel.y)]);
+            }
+            w.frame(FrameStamp { index, t_ns })?;
+            w.instances(&FrameInstances { frame: index, t_ns, instances })?;
+            let agents = world
+                .crowd
+                .peds
+                .iter()
+                .map(|p| {
+                    let q = world.ped_pos_now(p);
+                    AgentState { id: p.id, pos: [mm(q.x), mm(q.y)], vel: [mm(p.vel.x), mm(p.vel.y)] }
+                })
+                .collect();
+            w.agents(&FrameAgents { frame: index, t_ns, agents })?;
+            next_frame += 1;
+            progress((t_ns - last_report) as f64 * 1e-9);
+            last_report = t_ns;
+        }
+        w.gaze(&sample)?;
+        let p = world.ego_pos();
+        w.position(&Position { t_ns, x_m: p.x, y_m: p.y })?;
+        for e in world.gaze.drain_events() {
+            w.event(&e)?;
+        }
+        world.advance();
+    }
+    world.gaze.finish(world.t_ns());
+    for e in world.gaze.drain_events() {
+        w.event(&e)?;
+    }
+    progress((world.t_ns() - last_report) as f64 * 1e-9);
+    Ok(w.finish()?)
+}
