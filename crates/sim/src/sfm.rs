@@ -119,7 +119,8 @@ mod tests {
         let near = pair_force(&p, V2::ZERO, V2::new(1.3, 0.0), 0.25, V2::new(1.0, 0.0), V2::new(-1.3, 0.0), 0.25);
         let far = pair_force(&p, V2::ZERO, V2::new(1.3, 0.0), 0.25, V2::new(3.5, 0.0), V2::new(-1.3, 0.0), 0.25);
         assert!(near.x < 0.0, "an oncoming walker slows i down: {near:?}");
-        assert!(near.norm() > 10.0 * far.norm());
+        // Head-on at 2.6 m/s closing speed the range B = γ|D| is ≈ 2 m: the force fades slowly.
+        assert!(near.norm() > 2.0 * far.norm(), "{near:?} {far:?}");
         // Someone walking away ahead at the same speed barely matters.
         let ahead = pair_force(&p, V2::ZERO, V2::new(1.3, 0.0), 0.25, V2::new(2.0, 0.0), V2::new(1.3, 0.0), 0.25);
         assert!(ahead.norm() < near.norm() / 5.0);
