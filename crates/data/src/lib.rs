@@ -9,6 +9,7 @@ pub mod format;
 pub mod import;
 pub mod rle;
 pub mod samples;
+pub mod shared;
 pub mod sync;
 pub mod summary;
 pub mod types;

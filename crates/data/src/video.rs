@@ -10,17 +10,24 @@ use std::io::Read;
 use std::path::Path;
 use std::process::{Command, Stdio};
 
-/// Size of the video stream as reported by `ffprobe`.
-pub fn probe_size(path: &Path) -> Result<(u32, u32)> {
+/// Runs `ffprobe -v error -select_streams v:0 ARGS -of csv=p=0 PATH` and returns its output.
+fn ffprobe(path: &Path, args: &[&str]) -> Result<String> {
     let out = Command::new("ffprobe")
-        .args(["-v", "error", "-select_streams", "v:0", "-show_entries", "stream=width,height", "-of", "csv=p=0"])
+        .args(["-v", "error", "-select_streams", "v:0"])
+        .args(args)
+        .args(["-of", "csv=p=0"])
         .arg(path)
         .output()
         .map_err(|e| DataError::file(path, format!("cannot run ffprobe (install ffmpeg): {e}")))?;
     if !out.status.success() {
         return Err(DataError::file(path, format!("ffprobe failed: {}", String::from_utf8_lossy(&out.stderr).trim())));
     }
-    let s = String::from_utf8_lossy(&out.stdout);
+    Ok(String::from_utf8_lossy(&out.stdout).into_owned())
+}
+
+/// Size of the video stream as reported by `ffprobe`.
+pub fn probe_size(path: &Path) -> Result<(u32, u32)> {
+    let s = ffprobe(path, &["-show_entries", "stream=width,height"])?;
     let mut it = s.trim().split(',');
     let w = it.next().and_then(|v| v.trim().parse().ok());
     let h = it.next().and_then(|v| v.trim().parse().ok());
@@ -87,14 +94,6 @@ pub fn decode_frame(path: &Path, index: u32) -> Result<image::RgbImage> {
 
 /// Number of video packets (= frames for H.264 in MP4) without decoding, via `ffprobe`.
 pub fn count_packets(path: &Path) -> Result<u32> {
-    let out = Command::new("ffprobe")
-        .args(["-v", "error", "-select_streams", "v:0", "-count_packets", "-show_entries", "stream=nb_read_packets", "-of", "csv=p=0"])
-        .arg(path)
-        .output()
-        .map_err(|e| DataError::file(path, format!("cannot run ffprobe (install ffmpeg): {e}")))?;
-    if !out.status.success() {
-        return Err(DataError::file(path, format!("ffprobe failed: {}", String::from_utf8_lossy(&out.stderr).trim())));
-    }
-    let s = String::from_utf8_lossy(&out.stdout);
+    let s = ffprobe(path, &["-count_packets", "-show_entries", "stream=nb_read_packets"])?;
     s.trim().trim_end_matches(',').parse().map_err(|_| DataError::file(path, format!("ffprobe gave no packet count ({s:?})")))
 }

@@ -5,15 +5,8 @@ use gazenav_data::import::{import_neon, GazeStream, ImportOptions};
 use gazenav_data::{open_dataset, summary::summarize, DataError, EventKind, Recording};
 use std::path::{Path, PathBuf};
 
-/// `../shared/data/gaze` from the crate folder (tests run there) or the repository root.
 fn shared_gaze() -> PathBuf {
-    for base in ["../../../shared/data/gaze", "../shared/data/gaze", "../../shared/data/gaze"] {
-        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join(base);
-        if p.join("neon_demo_recording").exists() {
-            return p;
-        }
-    }
-    panic!("../shared/data/gaze not found");
+    gazenav_data::shared::find_from(Path::new(env!("CARGO_MANIFEST_DIR")), "gaze").expect("../shared/data/gaze not found")
 }
 
 fn copy_dir(src: &Path, dst: &Path) {

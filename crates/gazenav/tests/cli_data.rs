@@ -1,27 +1,14 @@
 //! `gazenav import neon` + `gazenav inspect --json` on the real Neon demo, through the binary.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
+use common::{gazenav, shared};
 
-fn shared(rel: &str) -> PathBuf {
-    for base in ["../../../shared", "../../shared", "../shared"] {
-        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join(base).join(rel);
-        if p.exists() {
-            return p;
-        }
-    }
-    panic!("../shared/{rel} not found");
-}
-
-fn gazenav(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_gazenav")).args(args).output().expect("run gazenav")
-}
 
 #[test]
 fn import_then_inspect_json() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("X");
-    let src = shared("data/gaze/neon_demo_recording");
+    let src = shared("gaze/neon_demo_recording");
     let o = gazenav(&["import", "neon", src.to_str().unwrap(), "--out", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stderr).contains("absent"), "missing video is a warning");

@@ -1,21 +1,9 @@
 //! `gazenav events` and `gazenav analyze` through the binary: the real Neon demo, bad input.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
+use common::{gazenav, shared};
+use std::path::Path;
 
-fn shared(rel: &str) -> PathBuf {
-    for base in ["../../../shared", "../../shared", "../shared"] {
-        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join(base).join(rel);
-        if p.exists() {
-            return p;
-        }
-    }
-    panic!("../shared/{rel} not found");
-}
-
-fn gazenav(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_gazenav")).args(args).output().expect("run gazenav")
-}
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()
@@ -24,7 +12,7 @@ fn s(p: &Path) -> &str {
 #[test]
 fn events_on_neon_agree_with_neon_fixations() {
     let d = tempfile::tempdir().unwrap();
-    let neon = shared("data/gaze/neon_demo_recording_csv");
+    let neon = shared("gaze/neon_demo_recording_csv");
     let out = d.path().join("labels.csv");
     let o = gazenav(&["events", s(&neon.join("gaze.csv")), "--camera", s(&neon.join("scene_camera.json")), "--out", s(&out)]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -73,7 +61,7 @@ fn bad_input_names_file_and_line() {
 fn analyze_imported_neon_prints_table1_json() {
     let d = tempfile::tempdir().unwrap();
     let ds = d.path().join("ds");
-    let o = gazenav(&["import", "neon", s(&shared("data/gaze/neon_demo_recording_csv")), "--out", s(&ds), "--scenario", "following"]);
+    let o = gazenav(&["import", "neon", s(&shared("gaze/neon_demo_recording_csv")), "--out", s(&ds), "--scenario", "following"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let o = gazenav(&["events", s(&ds)]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
