@@ -5,6 +5,7 @@ use clap::{Parser, Subcommand};
 
 mod cmd_data;
 // [helper-mods] one `mod cmd_x;` line per command module, added below this line.
+mod cmd_simulate;
 mod cmd_analyze;
 mod cmd_events;
 mod cmd_track;
@@ -27,6 +28,8 @@ enum Command {
     /// Summarise every recording of a dataset: duration, frames, gaze, events, gaps, intrinsics.
     Inspect(cmd_data::InspectArgs),
     // [helper-variants] command variants, added below this line.
+    /// Generate simulated recordings: crowd, ego-walker, human-like gaze, egocentric camera.
+    Simulate(cmd_simulate::SimulateArgs),
     /// Eye-movement events (I-VT / I-DT) of a samples file or of every recording of a dataset.
     Events(cmd_events::EventsArgs),
     /// Table 1 statistics, gaze–motion coupling (Fig. 4) and violin plots of a dataset.
@@ -55,6 +58,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Import(c) => cmd_data::import(c),
         Command::Inspect(a) => cmd_data::inspect(a),
         // [helper-arms] match arms, added below this line.
+        Command::Simulate(a) => cmd_simulate::run(a),
         Command::Events(a) => cmd_events::run(a),
         Command::Analyze(a) => cmd_analyze::run(a),
         Command::Track(a) => cmd_track::run(a),
