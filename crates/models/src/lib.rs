@@ -5,7 +5,11 @@
 //! - [`efficientnet`]: EfficientNet-B0 as torchvision's, a small CPU variant, patch tokens;
 //! - [`torchvision`]: the torchvision → gazenav parameter-name map and `.safetensors` I/O;
 //! - [`attention`]: a pre-norm Transformer encoder that keeps attention weights, the attention
-//!   map `A_t` compared by the alignment losses, and the KL divergence between two maps.
+//!   map `A_t` compared by the alignment losses, and the KL divergence between two maps;
+//! - [`preset`]: the `tiny` and `paper` shapes; [`tokens`]: the shared per-frame tokeniser,
+//!   gaze-heatmap CNN, sinusoidal positions and MLP head;
+//! - [`gaze_predictor`], [`planner`], [`vint`]: the Gaze Predictor, the Motion Planner and the
+//!   ViNT baseline; [`losses`]: the paper's two losses.
 
 #![warn(missing_docs)]
 
@@ -13,7 +17,18 @@ pub mod attention;
 pub mod device;
 pub mod efficientnet;
 pub mod torchvision;
+pub mod preset;
+pub mod tokens;
+pub mod losses;
+pub mod gaze_predictor;
+pub mod planner;
+pub mod vint;
 
 pub use device::DeviceChoice;
 pub use efficientnet::{patch_tokens, trainable_params, EfficientNet, EfficientNetConfig, EfficientNetFeatures};
 pub use attention::{attention_map, kl_divergence, Encoder, EncoderConfig, EncoderOutput, KL_EPS};
+pub use gaze_predictor::{GazeInput, GazeOutput, GazePredictor};
+pub use planner::{MotionPlanner, PlannerInput, PlannerOutput};
+pub use preset::ModelPreset;
+pub use tokens::FrameBatch;
+pub use vint::Vint;

@@ -1,0 +1,104 @@
+//! The paper's two losses (seed 000, "Gaze Predictor" and "Motion Planner").
+//!
+//! - Gaze Predictor: `L = (1−α)·‖ĝ_t − g_t‖₂ + α·KL(A_act ‖ A_gaze)`;
+//! - Motion Planner: `L = (1−β)·MSE(l̂, l) + β·KL(A_gaze ‖ A_act)`.
+//!
+//! The first KL argument is the target, taken from the other (frozen) module and detached by the
+//! caller. When α (β) is 0 the KL term is not computed at all, so no partner is needed.
+
+use crate::attention::{kl_divergence, KL_EPS};
+use burn::tensor::Tensor;
+
+/// Keeps `√·` differentiable at a perfect prediction (d√x/dx = ∞ at 0 would give NaN).
+const L2_EPS: f64 = 1e-12;
+
+/// A loss and its parts (for the progress bar and logs).
+#[derive(Debug, Clone)]
+pub struct LossParts {
+    /// The total loss `[1]`, to back-propagate.
+    pub total: Tensor<1>,
+    /// The task term (L2 distance or MSE) `[1]`.
+    pub task: Tensor<1>,
+    /// The attention-alignment KL term `[1]`, when its weight is non-zero.
+    pub kl: Option<Tensor<1>>,
+}
+
+/// Gaze Predictor loss. `g_hat, g: [B, 2]` in `[0, 1]²`; `valid: [B]` is 1 where the recorded
+/// gaze `g_t` exists (blinks give 0 and are left out of the mean); `a_act` (target, detached) and
+/// `a_gaze`: `[B, h·w]`, needed only when `alpha > 0`.
+pub fn gaze_loss(g_hat: Tensor<2>, g: Tensor<2>, valid: Tensor<1>, attn: Option<(Tensor<2>, Tensor<2>)>, alpha: f64) -> LossParts {
+    let dist = (g_hat - g).powi_scalar(2).sum_dim(1).add_scalar(L2_EPS).sqrt().flatten::<1>(0, 1);
+    let n = valid.clone().sum().clamp_min(1.0);
+    let task = (dist * valid).sum() / n;
+    combine(task, attn, alpha)
+}
+
+/// Motion Planner loss. `pred, truth: [B, k, 2]` waypoints (m); `a_gaze` (target, detached) and
+/// `a_act`: `[B, h·w]`, needed only when `beta > 0`. MSE is the mean over all `2k·B` values, as
+/// PyTorch's `F.mse_loss`.
+pub fn planner_loss(pred: Tensor<3>, truth: Tensor<3>, attn: Option<(Tensor<2>, Tensor<2>)>, beta: f64) -> LossParts {
+    let task = (pred - truth).powi_scalar(2).mean();
+    combine(task, attn, beta)
+}
+
+/// `(1−w)·task + w·KL(target ‖ map)`.
+fn combine(task: Tensor<1>, attn: Option<(Tensor<2>, Tensor<2>)>, w: f64) -> LossParts {
+    match attn {
+        Some((target, map)) if w > 0.0 => {
+            let kl = kl_divergence(target, map, KL_EPS);
+            LossParts { total: task.clone().mul_scalar(1.0 - w) + kl.clone().mul_scalar(w), task, kl: Some(kl) }
+        }
+        _ => LossParts { total: task.clone().mul_scalar(1.0 - w), task, kl: None },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use burn::tensor::Device;
+
+    fn v(t: Tensor<1>) -> f32 {
+        t.into_data().try_to_vec::<f32>().unwrap()[0]
+    }
+
+    /// Distances 0.5 (3-4-5 scaled) and 0 (masked out by `valid = 0`): mean over valid = 0.5;
+    /// α = 0.25 with KL([½,½] ‖ [¼,¾]) = 0.143841: 0.75·0.5 + 0.25·0.143841 = 0.410960.
+    #[test]
+    fn gaze_loss_by_hand() {
+        let dev = Device::flex();
+        let g_hat = Tensor::<2>::from_floats([[0.3, 0.4], [0.9, 0.9]], &dev);
+        let g = Tensor::<2>::from_floats([[0.0, 0.0], [0.1, 0.1]], &dev);
+        let valid = Tensor::<1>::from_floats([1.0, 0.0], &dev);
+        let l = gaze_loss(g_hat.clone(), g.clone(), valid.clone(), None, 0.0);
+        assert!((v(l.total) - 0.5).abs() < 1e-6);
+        let p = Tensor::<2>::from_floats([[0.5, 0.5], [0.5, 0.5]], &dev);
+        let q = Tensor::<2>::from_floats([[0.25, 0.75], [0.25, 0.75]], &dev);
+        let got = v(gaze_loss(g_hat, g, valid, Some((p, q)), 0.25).total);
+        assert!((got - 0.410960).abs() < 1e-5, "{got}");
+    }
+
+    /// Errors (1, 0, 0, 2) → MSE 5/4; β = 0.5 with KL = ln 2: 0.625 + 0.346574.
+    #[test]
+    fn planner_loss_by_hand() {
+        let dev = Device::flex();
+        let pred = Tensor::<3>::from_floats([[[1.0, 0.0], [0.0, 2.0]]], &dev);
+        let truth = Tensor::<3>::zeros([1, 2, 2], &dev);
+        assert!((v(planner_loss(pred.clone(), truth.clone(), None, 0.0).total) - 1.25).abs() < 1e-6);
+        let p = Tensor::<2>::from_floats([[1.0, 0.0]], &dev);
+        let q = Tensor::<2>::from_floats([[0.5, 0.5]], &dev);
+        let l = planner_loss(pred, truth, Some((p, q)), 0.5);
+        assert!((v(l.total) - (0.625 + 0.5 * std::f32::consts::LN_2)).abs() < 1e-5);
+    }
+
+    /// A perfect gaze prediction has a finite gradient (the ε under the square root).
+    #[test]
+    fn gaze_loss_gradient_finite_at_zero_error() {
+        let dev = Device::flex().autodiff();
+        let g_hat = Tensor::<2>::from_floats([[0.5, 0.5]], &dev).require_grad();
+        let g = Tensor::<2>::from_floats([[0.5, 0.5]], &dev);
+        let l = gaze_loss(g_hat.clone(), g, Tensor::<1>::ones([1], &dev), None, 0.0);
+        let grads = l.total.backward();
+        let gr = g_hat.grad(&grads).unwrap().into_data().try_to_vec::<f32>().unwrap();
+        assert!(gr.iter().all(|x| x.is_finite()), "{gr:?}");
+    }
+}

@@ -1,0 +1,95 @@
+//! The Motion Planner (seed 000, "Motion Planner"), ViNT-based.
+//!
+//! Two [`FrameTokenizer`]s — frames and Semantic-Saliency masks `M_{t−T} … M_t` — each giving one
+//! global token per step plus the current step's patch tokens; a learned **modality embedding**
+//! (one d-vector per modality) and fixed sinusoidal positions (per modality) are added; the
+//! tokens are concatenated after a learned readout token:
+//! `[readout, frames: T+1 global + h·w patches, masks: T+1 global + h·w patches]`;
+//! one Transformer; an MLP on the readout gives k displacements, summed into k waypoints
+//! (x forward, y left, metres, in the walker's frame at t).
+//!
+//! `A_act` is the readout's last-layer attention over the current **frame's** patch tokens — the
+//! same keys and grid as the Gaze Predictor's `A_gaze` (see [`crate::attention`]). The mask's
+//! current patches are kept as tokens so the planner sees *where* the salient people are, not only
+//! a pooled summary.
+
+use crate::attention::{attention_map, Encoder};
+use crate::gaze_predictor::{learned_token, readout_and_patches};
+use crate::preset::ModelPreset;
+use crate::tokens::{sinusoidal, waypoints_from_deltas, FrameBatch, FrameTokenizer, Mlp};
+use burn::module::{Module, Param};
+use burn::tensor::{Device, Distribution, Tensor};
+
+/// Inputs of one batch.
+#[derive(Debug, Clone)]
+pub struct PlannerInput {
+    /// Frames t−T … t.
+    pub frames: FrameBatch,
+    /// Saliency masks `M_{t−T} … M_t` (`[U, 1, H, W]`, 0/1), indexed like the frames.
+    pub masks: FrameBatch,
+}
+
+/// Outputs of one batch.
+#[derive(Debug, Clone)]
+pub struct PlannerOutput {
+    /// Waypoints `[B, k, 2]`.
+    pub waypoints: Tensor<3>,
+    /// `A_act`, `[B, h·w]`.
+    pub attention: Tensor<2>,
+}
+
+/// The Motion Planner.
+#[derive(Module, Debug)]
+pub struct MotionPlanner {
+    /// Frame encoder.
+    pub frames: FrameTokenizer,
+    /// Saliency-mask encoder.
+    pub masks: FrameTokenizer,
+    /// Modality embeddings `[2, d]` (row 0 frames, row 1 masks).
+    pub modality: Param<Tensor<2>>,
+    /// Learned readout token `[1, 1, d]`.
+    pub readout: Param<Tensor<3>>,
+    /// The Transformer.
+    pub encoder: Encoder,
+    /// ViNT's MLP decoder widths `d → 256 → 128 → 64 → 32 → 2k`.
+    pub head: Mlp,
+    /// k.
+    pub future: usize,
+}
+
+impl MotionPlanner {
+    /// Builds the planner for `p` on `device`.
+    pub fn new(p: &ModelPreset, device: &Device) -> Self {
+        let d = p.d();
+        MotionPlanner {
+            frames: FrameTokenizer::new(p, 3, device),
+            masks: FrameTokenizer::new(p, 1, device),
+            modality: Param::from_tensor(Tensor::<2>::random([2, d], Distribution::Normal(0.0, 0.02), device)),
+            readout: learned_token(d, device),
+            encoder: p.transformer.init(device),
+            head: Mlp::new(&[d, 256, 128, 64, 32, 2 * p.future], device),
+            future: p.future,
+        }
+    }
+
+    /// Waypoints and `A_act` for a batch.
+    pub fn forward(&self, x: &PlannerInput) -> PlannerOutput {
+        let f = self.frames.tokens(&x.frames);
+        let m = self.masks.tokens(&x.masks);
+        let [b, steps, d] = f.global.dims();
+        let n = f.patches.dims()[1];
+        let dev = f.global.device();
+        let pos = sinusoidal(steps + n, d, &dev).unsqueeze::<3>();
+        let emb = self.modality.val();
+        let e0 = emb.clone().slice([0..1, 0..d]).unsqueeze::<3>();
+        let e1 = emb.slice([1..2, 0..d]).unsqueeze::<3>();
+        let ft = Tensor::cat(vec![f.global, f.patches], 1) + pos.clone() + e0;
+        let mt = Tensor::cat(vec![m.global, m.patches], 1) + pos + e1;
+        let seq = Tensor::cat(vec![self.readout.val().expand([b, 1, d]), ft, mt], 1);
+        let out = self.encoder.forward(seq);
+        let (r, patches) = readout_and_patches(steps, n);
+        let attention = attention_map(out.attention, r, patches);
+        let h = out.hidden.slice([0..b, 0..1, 0..d]).reshape([b, d]);
+        PlannerOutput { waypoints: waypoints_from_deltas(self.head.forward(h), self.future), attention }
+    }
+}
