@@ -29,7 +29,8 @@ pub struct Summary {
     pub duration_s: f64,
     /// Number of scene frames.
     pub frames: usize,
-    /// Frame rate from the median frame interval.
+    /// Mean frame rate, (frames − 1) / span: the median interval would mislead for clocks that
+    /// alternate intervals (the simulator's frames fall on 5 ms ticks, 30 or 35 ms apart).
     pub fps: f64,
     /// Number of gaze samples.
     pub gaze_samples: usize,
@@ -113,7 +114,7 @@ pub fn summarize(rec: &Recording) -> Result<Summary> {
         scenario: rec.meta.scenario.name().into(),
         duration_s: if frames.len() > 1 { span(&frames) } else { span(&gaze_t) },
         frames: frames.len(),
-        fps: rate(&frames),
+        fps: if frames.len() > 1 { (frames.len() - 1) as f64 / span(&frames) } else { 0.0 },
         gaze_samples: gaze_t.len(),
         gaze_hz: rate(&gaze_t),
         fixations: count(EventKind::Fixation),

@@ -4,6 +4,7 @@
 use clap::{Parser, Subcommand};
 
 mod cmd_data;
+mod cmd_demo;
 // [helper-mods] one `mod cmd_x;` line per command module, added below this line.
 mod cmd_simulate;
 mod cmd_analyze;
@@ -25,6 +26,9 @@ enum Command {
     /// Import a recording into a GazeNav dataset.
     #[command(subcommand)]
     Import(cmd_data::ImportCommand),
+    /// The main job: simulate the default dataset, inspect and analyse it, and check the
+    /// perception stage on the shared real data.
+    Demo(cmd_demo::DemoArgs),
     /// Summarise every recording of a dataset: duration, frames, gaze, events, gaps, intrinsics.
     Inspect(cmd_data::InspectArgs),
     // [helper-variants] command variants, added below this line.
@@ -57,6 +61,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Import(c) => cmd_data::import(c),
         Command::Inspect(a) => cmd_data::inspect(a),
+        Command::Demo(a) => cmd_demo::run(a),
         // [helper-arms] match arms, added below this line.
         Command::Simulate(a) => cmd_simulate::run(a),
         Command::Events(a) => cmd_events::run(a),
