@@ -67,6 +67,9 @@ pub struct TrajTrainArgs {
     /// AdamW learning rate.
     #[arg(long, default_value_t = 1e-3)]
     pub lr: f64,
+    /// Halve the learning rate every N epochs (default: constant).
+    #[arg(long)]
+    pub lr_halve_every: Option<usize>,
     /// Stop each fold after the first epoch that ends past this many minutes.
     #[arg(long)]
     pub max_minutes: Option<f64>,
@@ -171,6 +174,7 @@ fn run_train(a: TrajTrainArgs) -> anyhow::Result<()> {
     let cfg = TrainConfig {
         epochs: a.epochs,
         lr: a.lr,
+        lr_halve_every: a.lr_halve_every,
         seed: a.seed,
         max_minutes: a.max_minutes,
         batch_agents: a.batch_agents,

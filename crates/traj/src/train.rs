@@ -69,8 +69,12 @@ fn run_err(path: &Path, msg: impl std::fmt::Display) -> TrainError {
 pub struct TrainConfig {
     /// Epochs to train in total (a resumed run continues up to this number).
     pub epochs: usize,
-    /// AdamW learning rate.
+    /// AdamW learning rate (of the first epoch).
     pub lr: f64,
+    /// Halve the learning rate every this many epochs (seed 001 halved every 8); `None` keeps it
+    /// constant.
+    #[serde(default)]
+    pub lr_halve_every: Option<usize>,
     /// AdamW decoupled weight decay.
     pub weight_decay: f32,
     /// Global gradient L2-norm limit.
@@ -93,6 +97,7 @@ impl Default for TrainConfig {
         TrainConfig {
             epochs: 30,
             lr: 1e-3,
+            lr_halve_every: None,
             weight_decay: 1e-4,
             clip_norm: 10.0,
             batch_agents: 96,
@@ -380,6 +385,7 @@ pub fn train_windows(
         let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ (epoch as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
         order.shuffle(&mut rng);
         let batches = group_batches(&train, &order, cfg.batch_agents);
+        let lr = cfg.lr * cfg.lr_halve_every.map_or(1.0, |k| 0.5f64.powi(((epoch - 1) / k.max(1)) as i32));
         progress.epoch_start(epoch, cfg.epochs, batches.len());
         let (mut sum, mut cnt) = (0.0f64, 0usize);
         for b in &batches {
@@ -389,7 +395,7 @@ pub fn train_windows(
             let lv = loss.clone().into_data().try_to_vec::<f32>().map_err(|e| run_err(dir, format!("{e:?}")))?[0] as f64;
             let grads = GradientsParams::from_grads(loss.backward(), &model);
             let (grads, _) = clip_global_norm(&model, grads, cfg.clip_norm);
-            model = optim.step(cfg.lr, model, grads);
+            model = optim.step(lr, model, grads);
             sum += lv;
             cnt += 1;
             progress.batch(sum / cnt as f64);
