@@ -428,6 +428,7 @@ pub fn train_windows(
 }
 
 /// `gazenav traj train`: trains one model per fold in `folds` into `out/<fold>/`.
+#[allow(clippy::too_many_arguments)]
 pub fn train_folds(
     data: &Path,
     folds: &[&str],

@@ -161,7 +161,7 @@ fn resume_equals_uninterrupted() {
 }
 
 #[test]
-fn best_of_k_is_no_worse_than_deterministic_on_average_and_seeded() {
+fn best_of_k_is_seeded_and_finite() {
     let d = dev();
     let net = tiny_net();
     d.seed(1);
@@ -237,4 +237,34 @@ fn ego_agent_is_pooled_but_not_predicted_or_scored() {
     with_far.push_scene([Agent { track: ped, ego: false, skeleton: None }, Agent { track: far, ego: true, skeleton: None }]);
     let l_far = vec_of(model.loss(&with_far, &net.grid, &d))[0];
     assert!((l_alone - l_far).abs() < 1e-5, "{l_alone} vs {l_far}");
+}
+
+/// End to end on the real eth fold with a tiny budget: `train_folds` writes `RUN/eth/`, `eval_run`
+/// gives the JSON layout of the baselines plus `best_of_20`, and the one-window [`Predictor`]
+/// agrees with the batched evaluation.
+#[test]
+fn train_and_eval_run_on_ethucy_fold() {
+    use gazenav_traj::train::{eval_run, train_folds, Progress, SocialLstmPredictor};
+    use gazenav_traj::Predictor;
+    let data = gazenav_traj::find_shared_data(env!("CARGO_MANIFEST_DIR").as_ref(), "ethucy")
+        .expect("shared/data/ethucy not found above the crate (set GAZENAV_SHARED_DATA)");
+    let d = dev();
+    let run = tempfile::tempdir().unwrap();
+    let cfg = TrainConfig { epochs: 1, batch_agents: 32, val_windows: 10, max_train_windows: Some(40), ..TrainConfig::default() };
+    let res = train_folds(&data, &["eth"], run.path(), &tiny_net(), &cfg, false, &d, &mut |_| Box::new(Quiet) as Box<dyn Progress>).unwrap();
+    assert_eq!(res[0].1.epoch, 1);
+    let r = eval_run(&data, run.path(), &["eth"], 3, &d).unwrap();
+    let v = serde_json::to_value(&r).unwrap();
+    assert_eq!(v["folds"][0]["name"], "eth");
+    assert!(v["folds"][0]["ade"].as_f64().unwrap() > 0.0 && v["mean"]["fde"].as_f64().unwrap() > 0.0);
+    assert!(v["best_of_20"]["mean"]["ade"].as_f64().unwrap() > 0.0);
+    assert_eq!(r.folds[0].trajectories, 181);
+
+    let windows = gazenav_traj::ethucy::load_split(&data, "eth", gazenav_traj::ethucy::Split::Test, &gazenav_traj::WindowConfig::default()).unwrap();
+    let mut p = SocialLstmPredictor::load(run.path(), "eth", &d).unwrap();
+    let one = gazenav_traj::bench::evaluate_windows(&mut p, &windows[..5], "eth");
+    let model = load_model(&tiny_net(), &run.path().join("eth/best.bpk"), &d).unwrap();
+    let (batched, _) = evaluate_model(&model, &tiny_net(), &windows[..5], 1, 0, 32, &d, "eth");
+    assert!((one.ade - batched.ade).abs() < 1e-4, "{} vs {}", one.ade, batched.ade);
+    assert_eq!(p.predict(&windows[0], 12).len(), windows[0].len());
 }
