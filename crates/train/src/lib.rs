@@ -4,7 +4,13 @@
 //!   scenario, gaze MAE, micro-averaged saliency F1;
 //! - [`clip`]: gradient clipping by the global norm (PyTorch's `clip_grad_norm_`);
 //! - [`schedule`]: warm-up + cosine learning-rate schedule;
-//! - [`saliency`]: Semantic Saliency Matching (predicted gaze + tracked masks → `M_t`).
+//! - [`saliency`]: Semantic Saliency Matching (predicted gaze + tracked masks → `M_t`);
+//! - [`dataset`], [`batch`]: recordings in memory (frames decoded once, resized, cached) and
+//!   batches that carry each distinct frame once;
+//! - [`trainer`]: the model-independent trainer ([`trainer::Task`], [`trainer::fit`]);
+//!   [`tasks`]: ViNT, Motion Planner and Gaze Predictor tasks;
+//! - [`run`]: `train` (Gaze2Nav's alternating schedule, ViNT) and [`eval`]: `evaluate` in
+//!   teacher-forced and deployment modes.
 
 #![warn(missing_docs)]
 
@@ -12,7 +18,15 @@ pub mod clip;
 pub mod metrics;
 pub mod saliency;
 pub mod schedule;
+pub mod dataset;
+pub mod batch;
+pub mod trainer;
+pub mod tasks;
+pub mod run;
+pub mod eval;
 
 pub use clip::clip_grad_norm;
 pub use saliency::{Saliency, SaliencyMatcher, DEFAULT_TAU};
 pub use schedule::WarmupCosine;
+pub use run::{train, ModelKind, RunDir, TrainConfig};
+pub use eval::{evaluate, EvalMode, EvalResult};

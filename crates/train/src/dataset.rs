@@ -1,0 +1,178 @@
+//! A dataset held in memory for training and evaluation: per recording, the 5 Hz steps, every
+//! step's frame resized to the model input (decoded once, cached as normalised `f32`), recorded
+//! gaze, tracked instances, and the Semantic-Saliency output of the **recorded** gaze (mask at the
+//! model input, salient ids) — the planner's training input and the reference of saliency F1.
+
+use crate::saliency::SaliencyMatcher;
+use gazenav_data::samples::{cut_samples, Sample, SampleConfig};
+use gazenav_data::sync::{synchronise, Step, SyncConfig};
+use gazenav_data::{open_dataset, FrameInstances, Recording, Scenario};
+use std::collections::{BTreeSet, HashMap};
+use std::path::Path;
+
+/// ImageNet normalisation (what torchvision's EfficientNet weights expect).
+const MEAN: [f32; 3] = [0.485, 0.456, 0.406];
+/// ImageNet standard deviations.
+const STD: [f32; 3] = [0.229, 0.224, 0.225];
+
+/// Gaze2Nav's heatmap σ: 10 px at Neon's 1600×1200 scene camera.
+pub const SIGMA_PX_AT_1600: f64 = 10.0;
+
+/// One recording, in memory.
+#[derive(Debug, Clone)]
+pub struct RecData {
+    /// Recording id.
+    pub id: String,
+    /// Its scenario.
+    pub scenario: Scenario,
+    /// Camera frame size (width, height), px.
+    pub camera: (u32, u32),
+    /// The 5 Hz steps.
+    pub steps: Vec<Step>,
+    /// Per step: the frame at the model input, `3·H·W` normalised RGB (None: no frame).
+    pub frames: Vec<Option<Vec<f32>>>,
+    /// Per step: instances of its frame (empty when none).
+    pub instances: Vec<FrameInstances>,
+    /// Per step: `M_t` from recorded gaze at the model input, `H·W` of 0/1.
+    pub masks: Vec<Vec<f32>>,
+    /// Per step: salient ids from recorded gaze.
+    pub salient: Vec<BTreeSet<u32>>,
+    /// Training/evaluation samples (T past frames, k future waypoints).
+    pub samples: Vec<Sample>,
+}
+
+impl RecData {
+    /// Recorded gaze at step `s`, normalised to `[0, 1]²`.
+    pub fn gaze_norm(&self, s: usize) -> Option<[f64; 2]> {
+        let (w, h) = self.camera;
+        self.steps[s].gaze.map(|(x, y)| [x / w as f64, y / h as f64])
+    }
+
+    /// Steps `s` whose frames `s−T … s` all exist (where the Gaze Predictor can run).
+    pub fn gaze_windows(&self, past: usize) -> Vec<usize> {
+        (past..self.steps.len()).filter(|&s| (s - past..=s).all(|j| self.frames[j].is_some())).collect()
+    }
+}
+
+/// The loaded dataset.
+#[derive(Debug, Clone)]
+pub struct Data {
+    /// Recordings, sorted by id.
+    pub recs: Vec<RecData>,
+    /// Model input `[H, W]`.
+    pub input: [usize; 2],
+    /// T.
+    pub past: usize,
+}
+
+impl Data {
+    /// Recording index by id.
+    pub fn index_of(&self) -> HashMap<String, usize> {
+        self.recs.iter().enumerate().map(|(i, r)| (r.id.clone(), i)).collect()
+    }
+
+    /// Heatmap σ at the model input (10 px at 1600 px width, scaled).
+    pub fn sigma(&self) -> f64 {
+        SIGMA_PX_AT_1600 * self.input[1] as f64 / 1600.0
+    }
+}
+
+/// Loads every recording of `dir` (or only those in `only`), with frames resized to
+/// `input = [H, W]`, T = `past`, k = `future`, saliency memory `tau`.
+pub fn load(dir: &Path, input: [usize; 2], past: usize, future: usize, tau: u64, only: Option<&[String]>) -> anyhow::Result<Data> {
+    let mut recs = vec![];
+    for rec in open_dataset(dir)? {
+        if only.is_some_and(|o| !o.contains(&rec.meta.id)) {
+            continue;
+        }
+        recs.push(load_recording(&rec, input, past, future, tau)?);
+    }
+    anyhow::ensure!(!recs.is_empty(), "no recordings in {}", dir.display());
+    Ok(Data { recs, input, past })
+}
+
+fn load_recording(rec: &Recording, input: [usize; 2], past: usize, future: usize, tau: u64) -> anyhow::Result<RecData> {
+    let steps = synchronise(rec, &SyncConfig::default())?;
+    let cam = (rec.meta.camera.width, rec.meta.camera.height);
+    let by_frame: HashMap<u32, FrameInstances> = rec.instances()?.into_iter().map(|f| (f.frame, f)).collect();
+    let mut frames = Vec::with_capacity(steps.len());
+    let mut instances = Vec::with_capacity(steps.len());
+    for s in &steps {
+        frames.push(match s.frame {
+            Some(i) => Some(to_input(&rec.frame_image(i)?, input)),
+            None => None,
+        });
+        let fi = s.frame.and_then(|i| by_frame.get(&i).cloned());
+        instances.push(fi.unwrap_or(FrameInstances { frame: s.frame.unwrap_or(0), t_ns: s.t_ns, instances: vec![] }));
+    }
+    let mut data = RecData {
+        id: rec.meta.id.clone(),
+        scenario: rec.meta.scenario,
+        camera: cam,
+        steps,
+        frames,
+        instances,
+        masks: vec![],
+        salient: vec![],
+        samples: vec![],
+    };
+    let gaze: Vec<Option<[f64; 2]>> = (0..data.steps.len()).map(|s| data.gaze_norm(s)).collect();
+    let (masks, salient) = match_saliency(&data, &gaze, input, tau)?;
+    data.masks = masks;
+    data.salient = salient;
+    data.samples = cut_samples(&data.id, data.scenario, &data.steps, &SampleConfig { past, future, stride: 1, require_gaze: false });
+    Ok(data)
+}
+
+/// Semantic Saliency Matching over a recording's steps with gaze `gaze[s]` (normalised): per step
+/// `M_t` resized to the model input (nearest) and the salient ids.
+pub fn match_saliency(rec: &RecData, gaze: &[Option<[f64; 2]>], input: [usize; 2], tau: u64) -> anyhow::Result<(Vec<Vec<f32>>, Vec<BTreeSet<u32>>)> {
+    let (w, h) = rec.camera;
+    let mut m = SaliencyMatcher::new(tau, w, h);
+    let (mut masks, mut ids) = (vec![], vec![]);
+    for (s, fi) in rec.instances.iter().enumerate() {
+        let sal = m.step(s as u64, fi, gaze[s]).map_err(|e| anyhow::anyhow!("{}: step {s}: {e}", rec.id))?;
+        masks.push(resize_mask(&sal.mask, w as usize, h as usize, input));
+        ids.push(sal.ids);
+    }
+    Ok((masks, ids))
+}
+
+/// Nearest-neighbour resize of a binary mask to `[H, W]`.
+fn resize_mask(mask: &[bool], w: usize, h: usize, input: [usize; 2]) -> Vec<f32> {
+    let [oh, ow] = input;
+    let mut out = vec![0f32; oh * ow];
+    if !mask.iter().any(|&b| b) {
+        return out;
+    }
+    for y in 0..oh {
+        let sy = ((y as f64 + 0.5) * h as f64 / oh as f64) as usize;
+        for x in 0..ow {
+            let sx = ((x as f64 + 0.5) * w as f64 / ow as f64) as usize;
+            out[y * ow + x] = mask[sy.min(h - 1) * w + sx.min(w - 1)] as u8 as f32;
+        }
+    }
+    out
+}
+
+/// Resizes (bilinear) to `[H, W]` and normalises: `3·H·W`, channel-major.
+fn to_input(img: &image::RgbImage, input: [usize; 2]) -> Vec<f32> {
+    let [h, w] = input;
+    let r = image::imageops::resize(img, w as u32, h as u32, image::imageops::FilterType::Triangle);
+    let mut out = vec![0f32; 3 * h * w];
+    for (x, y, p) in r.enumerate_pixels() {
+        for c in 0..3 {
+            out[c * h * w + y as usize * w + x as usize] = (p[c] as f32 / 255.0 - MEAN[c]) / STD[c];
+        }
+    }
+    out
+}
+
+/// A gaze heatmap at the model input for a normalised gaze point (zeros when None).
+pub fn heatmap(g: Option<[f64; 2]>, input: [usize; 2], sigma: f64) -> Vec<f32> {
+    let [h, w] = input;
+    match g {
+        None => vec![0f32; h * w],
+        Some(g) => gazenav_gaze::saliency::heatmap(&[(g[0] * w as f64, g[1] * h as f64)], w, h, sigma).data.iter().map(|&v| v as f32).collect(),
+    }
+}

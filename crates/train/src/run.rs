@@ -1,0 +1,283 @@
+//! A training run: `train` (ViNT, or Gaze2Nav's alternating schedule) into a run folder, and
+//! `evaluate` of a run on a dataset's held-out recordings.
+//!
+//! # Gaze2Nav's schedule
+//! The two modules are trained separately and regularise each other (phases, `epochs` each):
+//! 0. the Motion Planner with β = 0 (no partner yet) → `model/planner_beta0.bpk`;
+//! 1. the Gaze Predictor with α against the **frozen** phase-0 planner's `A_act`
+//!    → `model/gaze.bpk`;
+//! 2. the Motion Planner again, from the phase-0 weights (fresh optimiser and schedule), with β
+//!    against the frozen phase-1 predictor's `A_gaze` → `model/planner.bpk`. Skipped when β = 0
+//!    (then `planner.bpk` is the phase-0 planner).
+//!
+//! The planner trains on saliency masks from Semantic Saliency Matching with the **recorded**
+//! gaze (teacher forcing: the best available saliency, and it decouples the planner from the
+//! predictor's errors during training); evaluation feeds it masks from **predicted** gaze.
+//!
+//! # Run folder
+//! `config.json`, `split.json` (train/test recording ids), `ckpt/` (see [`crate::trainer`]),
+//! `model/*.bpk`, `log.json` (per-epoch losses of every phase).
+
+use crate::batch::Window;
+use crate::dataset::{load, Data};
+use crate::saliency::DEFAULT_TAU;
+use crate::tasks::{GazeTask, PlannerTask, VintTask};
+use crate::trainer::{fit, load_model, save_model_atomic, write_atomic, EpochLog, FitConfig, Progress};
+use anyhow::Context;
+use burn::module::Module;
+use burn::tensor::Device;
+use gazenav_data::samples::split_by_recording;
+use gazenav_models::{DeviceChoice, GazePredictor, ModelPreset, MotionPlanner, Vint};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+pub use crate::eval::{evaluate, EvalMode, EvalResult};
+
+/// Which model a run trains.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ModelKind {
+    /// Gaze Predictor + Semantic Saliency Matching + Motion Planner.
+    Gaze2nav,
+    /// The ViNT baseline.
+    Vint,
+}
+
+impl ModelKind {
+    /// Name as on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            ModelKind::Gaze2nav => "gaze2nav",
+            ModelKind::Vint => "vint",
+        }
+    }
+}
+
+/// Everything a run needs (saved as `config.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainConfig {
+    /// Model to train.
+    pub model: ModelKind,
+    /// Dataset folder.
+    pub data: PathBuf,
+    /// Run folder.
+    pub out: PathBuf,
+    /// `tiny` or `paper`.
+    pub preset: String,
+    /// Epochs per phase.
+    pub epochs: usize,
+    /// Seed (split, initialisation, order, dropout).
+    pub seed: u64,
+    /// α of the Gaze Predictor's loss.
+    pub alpha: f64,
+    /// β of the Motion Planner's loss.
+    pub beta: f64,
+    /// Batch size (paper 64).
+    pub batch_size: usize,
+    /// Peak learning rate (paper 1e-4).
+    pub lr: f64,
+    /// Consecutive samples per shuffled run (see [`crate::trainer`]).
+    pub run_len: usize,
+    /// Batches per epoch cap (quick runs, tests).
+    pub max_batches: Option<usize>,
+    /// Saliency memory τ, steps.
+    pub tau: u64,
+    /// Held-out fraction of recordings.
+    pub test_fraction: f64,
+    /// Device name (`flex`, `cuda[:N]`, `wgpu`).
+    pub device: String,
+}
+
+impl TrainConfig {
+    /// Defaults of the paper's optimisation (AdamW, batch 64, lr 1e-4, 80/20 split), α = β = 0.5
+    /// (the paper does not state its weights), τ = 5, the tiny preset, 10 epochs.
+    pub fn new(model: ModelKind, data: impl Into<PathBuf>, out: impl Into<PathBuf>) -> Self {
+        TrainConfig {
+            model,
+            data: data.into(),
+            out: out.into(),
+            preset: "tiny".into(),
+            epochs: 10,
+            seed: 0,
+            alpha: 0.5,
+            beta: 0.5,
+            batch_size: 64,
+            lr: 1e-4,
+            run_len: 8,
+            max_batches: None,
+            tau: DEFAULT_TAU,
+            test_fraction: 0.2,
+            device: "flex".into(),
+        }
+    }
+
+    /// The model preset.
+    pub fn model_preset(&self) -> anyhow::Result<ModelPreset> {
+        ModelPreset::by_name(&self.preset).ok_or_else(|| anyhow::anyhow!("unknown preset {:?} (tiny, paper)", self.preset))
+    }
+
+    fn fit(&self) -> FitConfig {
+        FitConfig { epochs: self.epochs, batch_size: self.batch_size, lr: self.lr, weight_decay: 0.01, clip: 1.0, run_len: self.run_len, seed: self.seed, max_batches: self.max_batches }
+    }
+
+    /// Whether `other` (a saved config) describes the same training (for `--resume`).
+    fn same_training(&self, other: &TrainConfig) -> bool {
+        let strip = |c: &TrainConfig| TrainConfig { data: PathBuf::new(), out: PathBuf::new(), device: String::new(), ..c.clone() };
+        strip(self) == strip(other)
+    }
+}
+
+/// The train/test split of a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Split {
+    /// Training recordings.
+    pub train: Vec<String>,
+    /// Held-out recordings.
+    pub test: Vec<String>,
+}
+
+/// A finished run folder.
+#[derive(Debug, Clone)]
+pub struct RunDir {
+    /// Its path.
+    pub path: PathBuf,
+    /// Its configuration.
+    pub config: TrainConfig,
+}
+
+impl RunDir {
+    /// Opens a run folder.
+    pub fn open(path: &Path) -> anyhow::Result<Self> {
+        let p = path.join("config.json");
+        let config = serde_json::from_slice(&std::fs::read(&p).with_context(|| format!("reading {}", p.display()))?)?;
+        Ok(RunDir { path: path.to_path_buf(), config })
+    }
+
+    /// The split.
+    pub fn split(&self) -> anyhow::Result<Split> {
+        let p = self.path.join("split.json");
+        Ok(serde_json::from_slice(&std::fs::read(&p).with_context(|| format!("reading {}", p.display()))?)?)
+    }
+
+    /// Path of a saved model.
+    pub fn model_path(&self, name: &str) -> PathBuf {
+        self.path.join("model").join(format!("{name}.bpk"))
+    }
+}
+
+fn device_of(name: &str) -> anyhow::Result<Device> {
+    name.parse::<DeviceChoice>().and_then(|d| d.device()).map_err(|e| anyhow::anyhow!(e))
+}
+
+/// Loads the run's device (plain, for inference).
+pub fn inference_device(cfg: &TrainConfig) -> anyhow::Result<Device> {
+    device_of(&cfg.device)
+}
+
+/// Windows of every sample of the recordings in `ids`.
+pub fn windows(data: &Data, ids: &[String]) -> Vec<Window> {
+    let mut out = vec![];
+    for (r, rec) in data.recs.iter().enumerate() {
+        if ids.contains(&rec.id) {
+            out.extend(rec.samples.iter().map(|s| Window { rec: r, step: s.step, future: Some(s.future.clone()) }));
+        }
+    }
+    out
+}
+
+/// Seeds the device and builds a module (initialisation depends on seed and phase only).
+fn init<M>(dev: &Device, seed: u64, phase: usize, f: impl FnOnce(&Device) -> M) -> M {
+    dev.seed(crate::trainer::stream_seed(seed, phase, 0));
+    f(dev)
+}
+
+/// Trains a run as configured (resuming when `resume`); returns the run folder.
+pub fn train(cfg: &TrainConfig, resume: bool, progress: &mut dyn Progress) -> anyhow::Result<RunDir> {
+    let p = cfg.model_preset()?;
+    let out = &cfg.out;
+    let cfg_path = out.join("config.json");
+    if resume && cfg_path.exists() {
+        let saved = RunDir::open(out)?.config;
+        anyhow::ensure!(cfg.same_training(&saved), "--resume with different settings than the saved run in {}", out.display());
+    } else {
+        let _ = std::fs::remove_dir_all(out.join("ckpt"));
+        let _ = std::fs::remove_dir_all(out.join("model"));
+        let _ = std::fs::remove_file(out.join("log.json"));
+    }
+    std::fs::create_dir_all(out.join("model")).with_context(|| format!("creating {}", out.display()))?;
+    write_atomic(&cfg_path, &serde_json::to_vec_pretty(cfg)?)?;
+    let ids: Vec<String> = gazenav_data::open_dataset(&cfg.data)?.iter().map(|r| r.meta.id.clone()).collect();
+    let (tr, te) = split_by_recording(&ids, cfg.test_fraction, cfg.seed);
+    write_atomic(&out.join("split.json"), &serde_json::to_vec_pretty(&Split { train: tr.clone(), test: te })?)?;
+    eprintln!("loading {} training recordings from {}", tr.len(), cfg.data.display());
+    let data = load(&cfg.data, p.input, p.past, p.future, cfg.tau, Some(&tr))?;
+    let train_w = windows(&data, &tr);
+    anyhow::ensure!(!train_w.is_empty(), "no training samples in {}", cfg.data.display());
+    let dev = device_of(&cfg.device)?.autodiff();
+    let run = RunDir { path: out.clone(), config: cfg.clone() };
+    let ckpt = out.join("ckpt");
+    let fc = cfg.fit();
+    match cfg.model {
+        ModelKind::Vint => {
+            let task = VintTask { future: p.future };
+            let m = init(&dev, cfg.seed, 0, |d| Vint::new(&p, d));
+            let (m, st) = fit(&task, m, &data, &train_w, &fc, 0, "vint", &ckpt, resume, &dev, progress)?;
+            save_model_atomic(&m, &run.model_path("vint"))?;
+            append_log(out, &st.history)?;
+        }
+        ModelKind::Gaze2nav => {
+            // Every phase reads its inputs back from the saved files, so an uninterrupted run and
+            // a resumed one start each phase from identical modules (an in-memory clone would
+            // share Burn's training flags with the frozen partner made from it).
+            let fresh_planner = |path: &Path| load_model(MotionPlanner::new(&p, &dev), path);
+            // Phase 0: planner, β = 0.
+            let p0 = run.model_path("planner_beta0");
+            if !(resume && p0.exists()) {
+                let task = PlannerTask { beta: 0.0, partner: None, future: p.future };
+                let m = init(&dev, cfg.seed, 0, |d| MotionPlanner::new(&p, d));
+                let (m, st) = fit(&task, m, &data, &train_w, &fc, 0, "planner(β=0)", &ckpt, resume, &dev, progress)?;
+                save_model_atomic(&m, &p0)?;
+                append_log(out, &st.history)?;
+            }
+            // Phase 1: gaze predictor, α against the frozen phase-0 planner.
+            let pg = run.model_path("gaze");
+            if !(resume && pg.exists()) {
+                let task = GazeTask { alpha: cfg.alpha, partner: Some(fresh_planner(&p0)?.freeze()), future: p.future };
+                let m = init(&dev, cfg.seed, 1, |d| GazePredictor::new(&p, d));
+                let (m, st) = fit(&task, m, &data, &train_w, &fc, 1, "gaze", &ckpt, resume, &dev, progress)?;
+                save_model_atomic(&m, &pg)?;
+                append_log(out, &st.history)?;
+            }
+            // Phase 2: planner with β against the frozen predictor, from the phase-0 weights.
+            let pp = run.model_path("planner");
+            if !(resume && pp.exists()) {
+                let planner0 = fresh_planner(&p0)?;
+                if cfg.beta > 0.0 {
+                    let gaze = load_model(GazePredictor::new(&p, &dev), &pg)?.freeze();
+                    let task = PlannerTask { beta: cfg.beta, partner: Some(gaze), future: p.future };
+                    let (m, st) = fit(&task, planner0, &data, &train_w, &fc, 2, "planner(β)", &ckpt, resume, &dev, progress)?;
+                    save_model_atomic(&m, &pp)?;
+                    append_log(out, &st.history)?;
+                } else {
+                    save_model_atomic(&planner0, &pp)?;
+                }
+            }
+        }
+    }
+    Ok(run)
+}
+
+/// Adds a phase's epoch logs to `log.json` (replacing entries of the same phase and epoch).
+fn append_log(out: &Path, log: &[EpochLog]) -> anyhow::Result<()> {
+    let lp = out.join("log.json");
+    let mut all: Vec<EpochLog> = std::fs::read(&lp).ok().and_then(|b| serde_json::from_slice(&b).ok()).unwrap_or_default();
+    all.retain(|l| !log.iter().any(|n| n.phase == l.phase && n.epoch == l.epoch));
+    all.extend(log.iter().cloned());
+    all.sort_by_key(|l| (l.phase, l.epoch));
+    write_atomic(&lp, &serde_json::to_vec_pretty(&all)?)
+}
+
+/// Loads a module of a run on `dev`.
+pub fn load_module<M: Module>(run: &RunDir, name: &str, m: M) -> anyhow::Result<M> {
+    load_model(m, &run.model_path(name))
+}

@@ -1,0 +1,103 @@
+//! The three training tasks: ViNT, the Motion Planner (optionally aligned with a frozen Gaze
+//! Predictor's `A_gaze`), and the Gaze Predictor (optionally aligned with a frozen planner's
+//! `A_act`). All train on **recorded** data: the gaze history is the recorded gaze and the
+//! planner's masks come from Semantic Saliency Matching with the recorded gaze (see
+//! `docs/train.md` for why).
+
+use crate::batch::{build, Batch, Needs, Sources, Window};
+use crate::dataset::Data;
+use crate::trainer::Task;
+use burn::tensor::Device;
+use gazenav_models::losses::{gaze_loss, planner_loss, LossParts};
+use gazenav_models::{GazeInput, GazePredictor, MotionPlanner, PlannerInput, Vint};
+
+fn batch_recorded(data: &Data, windows: &[Window], needs: Needs, future: usize, device: &Device) -> Batch {
+    let g = |r: usize, s: usize| data.recs[r].gaze_norm(s);
+    let m = |r: usize, s: usize| data.recs[r].masks[s].as_slice();
+    build(data, windows, needs, &Sources { gaze: &g, mask: &m }, future, device)
+}
+
+/// The Gaze Predictor's input from a batch.
+pub fn gaze_input(b: &Batch) -> GazeInput {
+    GazeInput { frames: b.frames.clone(), heatmaps: b.heatmaps.clone().expect("batch with heatmaps") }
+}
+
+/// The planner's input from a batch.
+pub fn planner_input(b: &Batch) -> PlannerInput {
+    PlannerInput { frames: b.frames.clone(), masks: b.masks.clone().expect("batch with masks") }
+}
+
+/// ViNT: MSE on the waypoints.
+pub struct VintTask {
+    /// k.
+    pub future: usize,
+}
+
+impl Task for VintTask {
+    type Model = Vint;
+    fn needs(&self) -> Needs {
+        Needs::default()
+    }
+    fn loss(&self, m: &Vint, b: &Batch) -> LossParts {
+        planner_loss(m.forward(&b.frames), b.waypoints.clone(), None, 0.0)
+    }
+    fn batch(&self, data: &Data, w: &[Window], device: &Device) -> Batch {
+        batch_recorded(data, w, self.needs(), self.future, device)
+    }
+}
+
+/// Motion Planner: `(1−β)·MSE + β·KL(A_gaze ‖ A_act)`, `A_gaze` from a frozen predictor.
+pub struct PlannerTask {
+    /// β.
+    pub beta: f64,
+    /// The frozen Gaze Predictor (required when β > 0).
+    pub partner: Option<GazePredictor>,
+    /// k.
+    pub future: usize,
+}
+
+impl Task for PlannerTask {
+    type Model = MotionPlanner;
+    fn needs(&self) -> Needs {
+        Needs { masks: true, heatmaps: self.partner.is_some() && self.beta > 0.0 }
+    }
+    fn loss(&self, m: &MotionPlanner, b: &Batch) -> LossParts {
+        let out = m.forward(&planner_input(b));
+        let attn = match (&self.partner, self.beta > 0.0) {
+            (Some(g), true) => Some((g.forward(&gaze_input(b)).attention.detach(), out.attention)),
+            _ => None,
+        };
+        planner_loss(out.waypoints, b.waypoints.clone(), attn, self.beta)
+    }
+    fn batch(&self, data: &Data, w: &[Window], device: &Device) -> Batch {
+        batch_recorded(data, w, self.needs(), self.future, device)
+    }
+}
+
+/// Gaze Predictor: `(1−α)·‖ĝ_t − g_t‖₂ + α·KL(A_act ‖ A_gaze)`, `A_act` from a frozen planner.
+pub struct GazeTask {
+    /// α.
+    pub alpha: f64,
+    /// The frozen Motion Planner (required when α > 0).
+    pub partner: Option<MotionPlanner>,
+    /// k.
+    pub future: usize,
+}
+
+impl Task for GazeTask {
+    type Model = GazePredictor;
+    fn needs(&self) -> Needs {
+        Needs { masks: self.partner.is_some() && self.alpha > 0.0, heatmaps: true }
+    }
+    fn loss(&self, m: &GazePredictor, b: &Batch) -> LossParts {
+        let out = m.forward(&gaze_input(b));
+        let attn = match (&self.partner, self.alpha > 0.0) {
+            (Some(p), true) => Some((p.forward(&planner_input(b)).attention.detach(), out.attention)),
+            _ => None,
+        };
+        gaze_loss(out.gaze, b.gaze.clone(), b.gaze_valid.clone(), attn, self.alpha)
+    }
+    fn batch(&self, data: &Data, w: &[Window], device: &Device) -> Batch {
+        batch_recorded(data, w, self.needs(), self.future, device)
+    }
+}

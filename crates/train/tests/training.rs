@@ -1,0 +1,101 @@
+//! Training on a small simulated dataset (tiny preset, small batches): the loss goes down,
+//! `--resume` after an interruption reaches the same final weights as an uninterrupted run, and
+//! both evaluation modes give finite metrics.
+
+use gazenav_data::Scenario;
+use gazenav_sim::{plan, simulate_dataset, DatasetSpec};
+use burn::tensor::Device;
+use gazenav_models::{GazePredictor, ModelPreset, MotionPlanner};
+use gazenav_train::run::load_module;
+use gazenav_train::trainer::{weights, EpochLog, Progress, Quiet};
+use gazenav_train::RunDir;
+use gazenav_train::{evaluate, train, EvalMode, ModelKind, TrainConfig};
+use std::path::Path;
+
+/// Two 8-s following recordings at 160×120: one to train on (≈ 33 samples), one held out.
+fn dataset(dir: &Path) {
+    let spec = DatasetSpec { scenarios: vec![Scenario::Following], minutes_per_scenario: 16.0 / 60.0, chunk_s: 8.0, participants: 2, width: 160, height: 120, seed: 3 };
+    simulate_dataset(dir, &plan(&spec), &mut |_, _| {}).unwrap();
+}
+
+fn config(model: ModelKind, data: &Path, out: &Path, epochs: usize) -> TrainConfig {
+    let mut c = TrainConfig::new(model, data, out);
+    c.epochs = epochs;
+    c.batch_size = 16;
+    c.max_batches = Some(2);
+    c.lr = 1e-3;
+    c.seed = 5;
+    c
+}
+
+fn log(out: &Path) -> Vec<EpochLog> {
+    serde_json::from_slice(&std::fs::read(out.join("log.json")).unwrap()).unwrap()
+}
+
+/// Losses of a log without the wall times.
+fn losses(l: &[EpochLog]) -> Vec<(usize, usize, f64, f64, f64)> {
+    l.iter().map(|e| (e.phase, e.epoch, e.loss, e.task, e.kl)).collect()
+}
+
+/// Burn seeds its CPU RNG process-wide: tests that train must not run concurrently, or each
+/// consumes the other's random numbers (dropout, stochastic depth).
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// Stops (as a kill would) after `n` epochs in all.
+struct StopAfter(usize);
+
+impl Progress for StopAfter {
+    fn epoch_start(&mut self, _: &str, _: usize, _: usize, _: usize) {}
+    fn batch(&mut self, _: f64, _: f64, _: f64) {}
+    fn epoch_end(&mut self, _: &str, _: &EpochLog) {
+        self.0 = self.0.saturating_sub(1);
+    }
+    fn stop(&mut self) -> bool {
+        self.0 == 0
+    }
+}
+
+#[test]
+fn tiny_training_lowers_the_loss() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let tmp = tempfile::tempdir().unwrap();
+    let data = tmp.path().join("data");
+    dataset(&data);
+    let out = tmp.path().join("vint");
+    let mut c = config(ModelKind::Vint, &data, &out, 6);
+    c.max_batches = Some(1);
+    train(&c, false, &mut Quiet).unwrap();
+    let l = log(&out);
+    assert_eq!(l.len(), 6);
+    assert!(l[5].loss < l[0].loss, "loss did not go down: {:?}", losses(&l));
+}
+
+#[test]
+fn resume_equals_uninterrupted_and_eval_is_finite() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let tmp = tempfile::tempdir().unwrap();
+    let data = tmp.path().join("data");
+    dataset(&data);
+    let a = tmp.path().join("a");
+    let b = tmp.path().join("b");
+    train(&config(ModelKind::Gaze2nav, &data, &a, 2), false, &mut Quiet).unwrap();
+    // Killed after the gaze predictor's first epoch (phase 1 of 3), then resumed.
+    let cb = config(ModelKind::Gaze2nav, &data, &b, 2);
+    assert!(train(&cb, false, &mut StopAfter(3)).is_err());
+    assert!(!b.join("model/gaze.bpk").exists());
+    train(&cb, true, &mut Quiet).unwrap();
+    let (ra, rb) = (RunDir::open(&a).unwrap(), RunDir::open(&b).unwrap());
+    let (p, dev) = (ModelPreset::tiny(), Device::flex());
+    let diff = |x: Vec<f32>, y: Vec<f32>| x.iter().zip(&y).map(|(u, v)| (u - v).abs()).fold(0f32, f32::max);
+    let g = diff(weights(&load_module(&ra, "gaze", GazePredictor::new(&p, &dev)).unwrap()), weights(&load_module(&rb, "gaze", GazePredictor::new(&p, &dev)).unwrap()));
+    let p0 = diff(weights(&load_module(&ra, "planner_beta0", MotionPlanner::new(&p, &dev)).unwrap()), weights(&load_module(&rb, "planner_beta0", MotionPlanner::new(&p, &dev)).unwrap()));
+    let p2 = diff(weights(&load_module(&ra, "planner", MotionPlanner::new(&p, &dev)).unwrap()), weights(&load_module(&rb, "planner", MotionPlanner::new(&p, &dev)).unwrap()));
+    assert!(g == 0.0 && p0 == 0.0 && p2 == 0.0, "max |Δw| between the resumed and the uninterrupted run: gaze {g}, planner_beta0 {p0}, planner {p2}");
+    assert_eq!(losses(&log(&a)), losses(&log(&b)));
+    for mode in [EvalMode::TeacherForced, EvalMode::Deployment] {
+        let r = evaluate(&a, &data, mode).unwrap();
+        assert!(r.ade.is_finite() && r.fde.is_finite() && r.frechet.is_finite() && r.cos_sim.is_finite());
+        assert!(r.gaze_mae_px.unwrap().is_finite() && r.saliency_f1.unwrap().is_finite());
+        assert_eq!(r.mode, mode);
+    }
+}
