@@ -7,7 +7,8 @@
 
 use clap::{Args, ValueEnum};
 use gazenav_train::trainer::Bar;
-use gazenav_train::{evaluate, EvalMode, ModelKind, TrainConfig};
+use gazenav_train::eval::{evaluate_with, MaskSource};
+use gazenav_train::{EvalMode, ModelKind, TrainConfig};
 use std::path::PathBuf;
 
 /// Model to train.
@@ -75,6 +76,9 @@ pub struct EvalArgs {
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
+    /// Planner masks (diagnostic): `predicted` (the method), `recorded` (oracle gaze), `empty`.
+    #[arg(long, default_value = "predicted")]
+    pub masks: String,
 }
 
 /// Runs `gazenav train`.
@@ -100,7 +104,8 @@ pub fn train(a: TrainArgs) -> anyhow::Result<()> {
 /// Runs `gazenav eval`.
 pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
     let mode: EvalMode = a.mode.parse().map_err(|e: String| anyhow::anyhow!(e))?;
-    let r = evaluate(&a.run, &a.data, mode)?;
+    let masks: MaskSource = a.masks.parse().map_err(|e: String| anyhow::anyhow!(e))?;
+    let r = evaluate_with(&a.run, &a.data, mode, masks)?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&r)?);
     } else {

@@ -124,9 +124,12 @@ fn load_recording(rec: &Recording, input: [usize; 2], past: usize, future: usize
     Ok(data)
 }
 
+/// Per step of a recording: `M_t` at the model input and the salient ids.
+pub type SaliencySteps = (Vec<Vec<f32>>, Vec<BTreeSet<u32>>);
+
 /// Semantic Saliency Matching over a recording's steps with gaze `gaze[s]` (normalised): per step
 /// `M_t` resized to the model input (nearest) and the salient ids.
-pub fn match_saliency(rec: &RecData, gaze: &[Option<[f64; 2]>], input: [usize; 2], tau: u64) -> anyhow::Result<(Vec<Vec<f32>>, Vec<BTreeSet<u32>>)> {
+pub fn match_saliency(rec: &RecData, gaze: &[Option<[f64; 2]>], input: [usize; 2], tau: u64) -> anyhow::Result<SaliencySteps> {
     let (w, h) = rec.camera;
     let mut m = SaliencyMatcher::new(tau, w, h);
     let (mut masks, mut ids) = (vec![], vec![]);

@@ -46,6 +46,33 @@ impl std::str::FromStr for EvalMode {
     }
 }
 
+/// Which saliency masks the planner gets at evaluation — [`MaskSource::Predicted`] is the
+/// method; the other two are diagnostics (does saliency reach the planner? how much do the
+/// predictor's errors cost?).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MaskSource {
+    /// SSM with predicted gaze ĝ (Gaze2Nav as deployed).
+    #[default]
+    Predicted,
+    /// SSM with recorded gaze (an oracle predictor).
+    Recorded,
+    /// All-zero masks (saliency removed).
+    Empty,
+}
+
+impl std::str::FromStr for MaskSource {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "predicted" => Ok(MaskSource::Predicted),
+            "recorded" => Ok(MaskSource::Recorded),
+            "empty" => Ok(MaskSource::Empty),
+            _ => Err(format!("unknown mask source {s:?} (predicted, recorded, empty)")),
+        }
+    }
+}
+
 /// Metrics of one evaluation (the `gazenav eval --json` object).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EvalResult {
@@ -83,6 +110,11 @@ fn to_p2(t: Tensor<3>) -> Vec<Vec<P2>> {
 
 /// Evaluates the run in `run` on the held-out recordings of `data` in `mode`.
 pub fn evaluate(run: &Path, data: &Path, mode: EvalMode) -> anyhow::Result<EvalResult> {
+    evaluate_with(run, data, mode, MaskSource::Predicted)
+}
+
+/// [`evaluate`] with the planner's masks from `masks` (diagnostics; Gaze2Nav only).
+pub fn evaluate_with(run: &Path, data: &Path, mode: EvalMode, mask_source: MaskSource) -> anyhow::Result<EvalResult> {
     let run = RunDir::open(run)?;
     let cfg = &run.config;
     let p = cfg.model_preset()?;
@@ -115,7 +147,11 @@ pub fn evaluate(run: &Path, data: &Path, mode: EvalMode) -> anyhow::Result<EvalR
                         px = (px.0 + one.px, px.1 + 1);
                     }
                 }
-                masks.push(mk);
+                masks.push(match mask_source {
+                    MaskSource::Predicted => mk,
+                    MaskSource::Recorded => rec.masks.clone(),
+                    MaskSource::Empty => rec.masks.iter().map(|m| vec![0.0; m.len()]).collect(),
+                });
             }
             let (mae_px, mae_n) = if pg.is_empty() { (None, None) } else { (Some(px.0 / px.1 as f64), Some(gaze_mae(&pg, &tg, 1.0, 1.0).norm)) };
             let preds = plan_all(&d, &wins, &p, &dev, Some(&masks), |b| m.forward(&planner_input(b)).waypoints)?;
