@@ -1,5 +1,6 @@
 //! How much saliency the recorded gaze gives: per recording, the share of steps with at least one
-//! salient pedestrian and the mean area of `M_t` (share of the 64×85 input).
+//! salient pedestrian and the mean area of `M_t` (share of the 64×85 input); and two reference
+//! gaze predictors' MAE (L1, camera px): the previous step's recorded gaze, and the image centre.
 //! `cargo run --release -p gazenav-train --example saliency_stats -- DATASET`
 
 fn main() -> anyhow::Result<()> {
@@ -11,7 +12,16 @@ fn main() -> anyhow::Result<()> {
         let area: f64 = r.masks.iter().map(|m| m.iter().map(|&v| v as f64).sum::<f64>() / m.len() as f64).sum::<f64>() / n;
         let gaze = (0..r.steps.len()).filter(|&s| r.gaze_norm(s).is_some()).count() as f64;
         let people: f64 = r.instances.iter().map(|f| f.instances.len() as f64).sum::<f64>() / n;
-        println!("{:40} steps {:4}  gaze {:5.1}%  salient {:5.1}%  mask area {:5.2}%  people/frame {:.1}", r.id, n, 100.0 * gaze / n, 100.0 * with / n, 100.0 * area, people);
+        let (w, h) = (r.camera.0 as f64, r.camera.1 as f64);
+        let (mut prev, mut centre, mut k) = (0.0, 0.0, 0.0);
+        for s in 1..r.steps.len() {
+            if let (Some(a), Some(b)) = (r.gaze_norm(s - 1), r.gaze_norm(s)) {
+                prev += (a[0] - b[0]).abs() * w + (a[1] - b[1]).abs() * h;
+                centre += (0.5 - b[0]).abs() * w + (0.5 - b[1]).abs() * h;
+                k += 1.0;
+            }
+        }
+        println!("{:40} steps {:4}  gaze {:5.1}%  salient {:5.1}%  mask area {:5.2}%  people/frame {:.1}  MAE px: previous {:.1}, centre {:.1}", r.id, n, 100.0 * gaze / n, 100.0 * with / n, 100.0 * area, people, prev / k, centre / k);
     }
     Ok(())
 }
