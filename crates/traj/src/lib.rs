@@ -22,7 +22,7 @@ pub mod skeleton;
 pub mod social;
 pub mod train;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 pub use bench::{benchmark, benchmark_with, AdeFde, BenchmarkResult, FoldResult};
 pub use ethucy::{EthUcyError, Window, WindowConfig, SCENES};
@@ -61,15 +61,6 @@ pub fn eval_baseline(data: &Path, model: Baseline, fold: &str) -> Result<Benchma
     benchmark(data, &folds, model.predictor().as_mut())
 }
 
-/// Finds `shared/data/<rel>` for tests and tools: `$GAZENAV_SHARED_DATA/<rel>` if that variable
-/// is set, else the first ancestor of `start` (or of its resolved path) holding `shared/data/<rel>` (the project is checked
-/// out beside `shared/`, so from a crate directory this is `../../../shared/data/<rel>`).
-pub fn find_shared_data(start: &Path, rel: &str) -> Option<PathBuf> {
-    if let Some(root) = std::env::var_os("GAZENAV_SHARED_DATA") {
-        let p = PathBuf::from(root).join(rel);
-        return p.exists().then_some(p);
-    }
-    let search = |s: &Path| s.ancestors().map(|a| a.join("shared").join("data").join(rel)).find(|p| p.exists());
-    // Also try the resolved path, for crates reached through a symbolic link.
-    search(start).or_else(|| start.canonicalize().ok().and_then(|c| search(&c)))
-}
+/// Finds `shared/data/<rel>` for tests and tools (`$GAZENAV_SHARED_DATA/<rel>`, else the first
+/// ancestor of `start` holding `shared/data/<rel>`); the one implementation is in `gazenav_data`.
+pub use gazenav_data::shared::find_from as find_shared_data;

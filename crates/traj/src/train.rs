@@ -27,10 +27,10 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use burn::module::{Module, ModuleVisitor, Param};
+use burn::module::Module;
 use burn::optim::{AdamWConfig, GradientsParams, ModuleOptimizer};
 use burn::store::{BurnpackStore, ModuleSnapshot};
-use burn::tensor::{Device, Tensor};
+use burn::tensor::Device;
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -182,40 +182,9 @@ fn spaced<T: Clone>(v: &[T], k: usize) -> Vec<T> {
     (0..k).map(|i| v[i * v.len() / k].clone()).collect()
 }
 
-/// Scales all gradients by `max_norm / ‖g‖` when the global L2 norm `‖g‖` over every parameter
-/// exceeds `max_norm` (PyTorch's `clip_grad_norm_`). Returns the gradients and the norm.
-pub fn clip_global_norm<M: Module>(module: &M, mut grads: GradientsParams, max_norm: f64) -> (GradientsParams, f64) {
-    struct SumSq<'a> {
-        grads: &'a GradientsParams,
-        acc: f64,
-    }
-    impl ModuleVisitor for SumSq<'_> {
-        fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
-            if let Some(g) = self.grads.get::<D>(param.id) {
-                self.acc += g.square().sum().into_data().try_to_vec::<f32>().map_or(0.0, |v| v[0] as f64);
-            }
-        }
-    }
-    struct Scale<'a> {
-        grads: &'a mut GradientsParams,
-        coef: f64,
-    }
-    impl ModuleVisitor for Scale<'_> {
-        fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
-            if let Some(g) = self.grads.remove::<D>(param.id) {
-                self.grads.register(param.id, g.mul_scalar(self.coef));
-            }
-        }
-    }
-    let mut s = SumSq { grads: &grads, acc: 0.0 };
-    module.visit(&mut s);
-    let norm = s.acc.sqrt();
-    let coef = max_norm / (norm + 1e-6);
-    if coef < 1.0 {
-        module.visit(&mut Scale { grads: &mut grads, coef });
-    }
-    (grads, norm)
-}
+/// Global-norm gradient clipping as PyTorch's `clip_grad_norm_` (Burn's built-in clipping works
+/// per tensor); the one implementation lives in `gazenav_train`.
+pub use gazenav_train::clip::clip_grad_norm as clip_global_norm;
 
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), TrainError> {
     let tmp = path.with_extension("tmp");
