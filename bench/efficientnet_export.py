@@ -60,7 +60,8 @@ def main():
     if a.parity:
         os.makedirs(a.parity, exist_ok=True)
         m = model()
-        save_file(state(m), os.path.join(a.parity, "b0.safetensors"))
+        # The raw state dict, num_batches_tracked (int64) included: the loader must skip them.
+        save_file({k: v.contiguous() for k, v in m.state_dict().items()}, os.path.join(a.parity, "b0.safetensors"))
         torch.manual_seed(1)
         x = torch.randn(2, 3, 64, 85)
         with torch.no_grad():
