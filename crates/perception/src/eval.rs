@@ -3,20 +3,19 @@
 
 use crate::ground::GroundCamera;
 use crate::world::{camera_poses, local_positions, world_tracks, EgoMethod, WorldError, WorldTrackConfig};
-use gazenav_data::{Position, Recording};
+use gazenav_data::{FrameInstances, Position, Recording};
 use std::collections::HashMap;
 
 fn median(mut v: Vec<f64>) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(|a, b| a.total_cmp(b));
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
+    crate::flow::grid::median(&mut v)
+}
+
+/// The instances' ground-truth positions by (frame, track id).
+fn ground_truth(instances: &[FrameInstances]) -> HashMap<(u32, u32), [f64; 2]> {
+    instances
+        .iter()
+        .flat_map(|f| f.instances.iter().filter_map(move |i| Some(((f.frame, i.track_id?), i.ground?))))
+        .collect()
 }
 
 /// Walker position at `t_ns`, linearly interpolated in the log.
@@ -53,10 +52,7 @@ pub fn localisation_error(rec: &Recording) -> Result<LocalisationStats, WorldErr
     let gc = GroundCamera::from_camera(&rec.meta.camera).map_err(|e| WorldError::Camera(rec.meta.id.clone(), e))?;
     let instances = rec.instances()?;
     let pos = rec.positions()?;
-    let truth: HashMap<(u32, u32), [f64; 2]> = instances
-        .iter()
-        .flat_map(|f| f.instances.iter().filter_map(move |i| Some(((f.frame, i.track_id?), i.ground?))))
-        .collect();
+    let truth = ground_truth(&instances);
     let edges = [0.0, 5.0, 10.0, 20.0, f64::INFINITY];
     let mut per_bin: Vec<Vec<f64>> = vec![Vec::new(); edges.len() - 1];
     let (mut signed, mut abs) = (Vec::new(), Vec::new());
@@ -101,10 +97,7 @@ pub struct DriftStats {
 pub fn world_drift(rec: &Recording, method: EgoMethod, cfg: &WorldTrackConfig, window_s: f64) -> Result<DriftStats, WorldError> {
     let instances = rec.instances()?;
     let pos = rec.positions()?;
-    let truth: HashMap<(u32, u32), [f64; 2]> = instances
-        .iter()
-        .flat_map(|f| f.instances.iter().filter_map(move |i| Some(((f.frame, i.track_id?), i.ground?))))
-        .collect();
+    let truth = ground_truth(&instances);
     let tracks = world_tracks(rec, method, cfg)?;
     let (t0, t1) = match (rec.frames()?.first(), rec.frames()?.last()) {
         (Some(a), Some(b)) => (a.t_ns, b.t_ns),

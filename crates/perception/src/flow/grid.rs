@@ -88,7 +88,11 @@ pub struct GridFlow {
     pub cells: Vec<Cell>,
 }
 
-fn median(v: &mut [f64]) -> f64 {
+/// Median (sorts `v` in place); NaN for an empty slice.
+pub(crate) fn median(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
     v.sort_by(|a, b| a.total_cmp(b));
     let n = v.len();
     if n % 2 == 1 {
