@@ -73,6 +73,15 @@ impl DataError {
     pub fn record(path: impl AsRef<Path>, record: usize, msg: impl Into<String>) -> Self {
         DataError::Record { path: path.as_ref().to_path_buf(), record, msg: msg.into() }
     }
+    /// The error for a mandatory file that could not be read: [`DataError::Missing`] (saying
+    /// what it should hold) when it does not exist, else [`DataError::Io`].
+    pub fn unreadable(path: impl AsRef<Path>, what: &str, e: std::io::Error) -> Self {
+        if e.kind() == std::io::ErrorKind::NotFound {
+            DataError::missing(path, what)
+        } else {
+            DataError::io(path, e)
+        }
+    }
     /// A mandatory file is absent.
     pub fn missing(path: impl AsRef<Path>, what: impl Into<String>) -> Self {
         DataError::Missing { path: path.as_ref().to_path_buf(), what: what.into() }

@@ -58,24 +58,20 @@ impl Stream {
         if let Some(t) = t_ns {
             self.order.check(t).map_err(|m| DataError::record(&self.path, self.count, m))?;
         }
+        self.touch()?;
+        let w = self.out.as_mut().expect("opened");
+        w.write_fmt(text).and_then(|_| w.write_all(b"\n")).map_err(|e| DataError::io(&self.path, e))?;
+        self.count += 1;
+        Ok(())
+    }
+    /// Creates the file with its header (if any) unless it is open already.
+    fn touch(&mut self) -> Result<()> {
         if self.out.is_none() {
             let f = File::create(&self.path).map_err(|e| DataError::io(&self.path, e))?;
             let mut w = BufWriter::with_capacity(1 << 16, f);
             if !self.header.is_empty() {
                 writeln!(w, "{}", self.header).map_err(|e| DataError::io(&self.path, e))?;
             }
-            self.out = Some(w);
-        }
-        let w = self.out.as_mut().expect("opened");
-        w.write_fmt(text).and_then(|_| w.write_all(b"\n")).map_err(|e| DataError::io(&self.path, e))?;
-        self.count += 1;
-        Ok(())
-    }
-    fn touch(&mut self) -> Result<()> {
-        if self.out.is_none() {
-            let f = File::create(&self.path).map_err(|e| DataError::io(&self.path, e))?;
-            let mut w = BufWriter::new(f);
-            writeln!(w, "{}", self.header).map_err(|e| DataError::io(&self.path, e))?;
             self.out = Some(w);
         }
         Ok(())
@@ -314,13 +310,7 @@ impl Recording {
     pub fn open(dir: impl AsRef<Path>) -> Result<Recording> {
         let dir = dir.as_ref().to_path_buf();
         let meta_path = dir.join(files::META);
-        let text = match fs::read_to_string(&meta_path) {
-            Ok(t) => t,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-                return Err(DataError::missing(&meta_path, "recording metadata"))
-            }
-            Err(e) => return Err(DataError::io(&meta_path, e)),
-        };
+        let text = fs::read_to_string(&meta_path).map_err(|e| DataError::unreadable(&meta_path, "recording metadata", e))?;
         let meta: Meta = serde_json::from_str(&text).map_err(|e| DataError::line(&meta_path, e.line(), e.to_string()))?;
         if meta.format != FORMAT_NAME {
             return Err(DataError::file(&meta_path, format!("field format is {:?}, expected {FORMAT_NAME:?}", meta.format)));

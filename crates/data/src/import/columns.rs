@@ -19,13 +19,7 @@ impl ColumnCsv {
     pub fn open(path: &Path) -> Result<ColumnCsv> {
         let first = {
             use std::io::BufRead;
-            let f = std::fs::File::open(path).map_err(|e| {
-                if e.kind() == std::io::ErrorKind::NotFound {
-                    DataError::missing(path, "CSV file")
-                } else {
-                    DataError::io(path, e)
-                }
-            })?;
+            let f = std::fs::File::open(path).map_err(|e| DataError::unreadable(path, "CSV file", e))?;
             let mut l = String::new();
             std::io::BufReader::new(f).read_line(&mut l).map_err(|e| DataError::io(path, e))?;
             l

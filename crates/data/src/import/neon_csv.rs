@@ -14,13 +14,7 @@ use std::path::{Path, PathBuf};
 
 /// Reads Neon's `scene_camera.json` (`camera_matrix` 3×3, `dist_coefs` 1×8).
 pub fn read_scene_camera(path: &Path) -> Result<Camera> {
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        if e.kind() == std::io::ErrorKind::NotFound {
-            DataError::missing(path, "scene camera intrinsics")
-        } else {
-            DataError::io(path, e)
-        }
-    })?;
+    let text = std::fs::read_to_string(path).map_err(|e| DataError::unreadable(path, "scene camera intrinsics", e))?;
     let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| DataError::line(path, e.line(), e.to_string()))?;
     let k: Vec<Vec<f64>> = v
         .get("camera_matrix")

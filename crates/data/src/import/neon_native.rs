@@ -67,13 +67,7 @@ pub struct NeonInfo {
 
 /// Reads Neon's `info.json` (native or Cloud export).
 pub fn read_info(path: &Path) -> Result<NeonInfo> {
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        if e.kind() == std::io::ErrorKind::NotFound {
-            DataError::missing(path, "Neon recording info")
-        } else {
-            DataError::io(path, e)
-        }
-    })?;
+    let text = std::fs::read_to_string(path).map_err(|e| DataError::unreadable(path, "Neon recording info", e))?;
     let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| DataError::line(path, e.line(), e.to_string()))?;
     let s = |k: &str| v.get(k).and_then(|x| x.as_str()).unwrap_or_default().to_string();
     let start_time = v
@@ -99,13 +93,7 @@ pub fn read_info(path: &Path) -> Result<NeonInfo> {
 /// Reads the scene camera from Neon's `calibration.bin` (version 1: u8 version, 6-byte serial,
 /// then float64 scene K 3×3 row-major and 8 distortion coefficients, ...).
 pub fn read_calibration(path: &Path) -> Result<Camera> {
-    let b = std::fs::read(path).map_err(|e| {
-        if e.kind() == std::io::ErrorKind::NotFound {
-            DataError::missing(path, "scene camera calibration")
-        } else {
-            DataError::io(path, e)
-        }
-    })?;
+    let b = std::fs::read(path).map_err(|e| DataError::unreadable(path, "scene camera calibration", e))?;
     let need = 1 + 6 + 17 * 8;
     if b.len() < need {
         return Err(DataError::file(path, format!("{} B, too short for a calibration (need ≥ {need} B)", b.len())));
