@@ -110,6 +110,8 @@ impl SimConfig {
             fixation_mean_s: fixation_mean * participant.fixation_scale,
             blink_rate_hz: participant.blink_rate_hz,
             drift_deg: participant.drift_deg,
+            // The crossing walker checks the pedestrian it is about to pass behind again.
+            refixation: if scenario == Scenario::Crossing { 1.0 } else { 0.0 },
             ..GazeParams::default()
         };
         let head = HeadParams {

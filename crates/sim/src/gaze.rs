@@ -52,6 +52,12 @@ pub struct GazeParams {
     pub crowd_weight: f64,
     /// Fewest visible pixels a pedestrian needs to be chosen as a target.
     pub min_target_px: u32,
+    /// Multiplies the controller's interest in the pedestrian fixated last when choosing the
+    /// next target: 0 always moves the eye to someone else, 1 lets a pedestrian the decision
+    /// depends on be refixated as often as its weight says (walkers check the one they are
+    /// about to act on again).
+    #[serde(default)]
+    pub refixation: f64,
 }
 
 impl Default for GazeParams {
@@ -69,6 +75,7 @@ impl Default for GazeParams {
             scan_share: 0.04,
             crowd_weight: 1.0,
             min_target_px: 12,
+            refixation: 0.0,
         }
     }
 }
@@ -205,17 +212,25 @@ impl GazeModel {
         // Pedestrians near the image border are about to leave the view and are not chosen.
         let margin = 0.08 * ctx.cam.width as f64;
         let mut cands: Vec<(f64, GazeTarget)> = Vec::new();
-        for v in ctx.visible.iter().filter(|v| v.pixels >= p.min_target_px && Some(v.id) != current) {
+        for v in ctx.visible.iter().filter(|v| v.pixels >= p.min_target_px) {
+            let interest: f64 = ctx.interests.iter().filter(|i| i.ped == v.id).map(|i| i.weight).sum();
+            let weight = if Some(v.id) == current {
+                // Looked at last: only its interest, scaled, may bring the eye back.
+                p.refixation * interest
+            } else {
+                interest + p.crowd_weight * v.pixels as f64 / (v.pixels as f64 + 80.0)
+            };
+            if weight <= 0.0 {
+                continue;
+            }
             let on_screen = (ctx.ped_point)(v.id, 0.7)
                 .and_then(|q| project(ctx, q))
                 .is_some_and(|(u, _)| u > margin && u < ctx.cam.width as f64 - margin);
             if !on_screen {
                 continue;
             }
-            let interest: f64 = ctx.interests.iter().filter(|i| i.ped == v.id).map(|i| i.weight).sum();
             let role = ctx.interests.iter().filter(|i| i.ped == v.id).map(|i| i.role).next();
-            let salience = v.pixels as f64 / (v.pixels as f64 + 80.0);
-            cands.push((interest + p.crowd_weight * salience, GazeTarget::Ped { id: v.id, frac: 0.0, role }));
+            cands.push((weight, GazeTarget::Ped { id: v.id, frac: 0.0, role }));
         }
         if cands.is_empty() {
             // Everyone is near the border: look at them anyway rather than at nothing.

@@ -68,11 +68,11 @@ fn default_preset_matches_gazenav_statistics() {
             let lead = gaze_leads_heading(&rs).unwrap();
             println!("Crossing gaze lead: {lead:?}");
             assert!(lead.n >= 100, "{lead:?}");
-            // Measured 58–65 % across seeds (docs/sim.md); the target of 65 % is not yet
-            // reached reliably, so this guards the effect itself: above chance and above the
-            // walker's own past path as the guess.
-            assert!(lead.gaze_agreement >= 0.55, "{lead:?}");
-            assert!(lead.gaze_agreement > lead.past_path_agreement + 0.1, "{lead:?}");
+            // The target: at least 65 %, and clearly better than the walker's own past
+            // path as the guess, used either way round (docs/sim.md: 66–75 % across seeds).
+            assert!(lead.gaze_agreement >= 0.65, "{lead:?}");
+            let past_best = lead.past_path_agreement.max(1.0 - lead.past_path_agreement);
+            assert!(lead.gaze_agreement > past_best + 0.05, "{lead:?}");
         }
     }
 }

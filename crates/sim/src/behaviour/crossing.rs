@@ -1,10 +1,13 @@
 //! Crossing: walk across a perpendicular flow at ≈ 1.0 m/s, passing behind moving pedestrians.
 //!
-//! When a pedestrian whose path will cut the walker's is *perceived* (fixated, then processed
-//! after the reaction latency), the walker slows and aims at a point behind it — which turns it
-//! opposite to that pedestrian's lateral motion, as GazeNav's participants did (Fig. 4c). Once
-//! the pedestrian has passed, the walker turns back towards the far side. At a building front it
-//! turns round and crosses again.
+//! When a pedestrian whose path could cut the walker's is *perceived* (fixated, then processed
+//! after the reaction latency), it becomes the next one to pass behind: the walker slows and aims
+//! at a point behind it — which turns it opposite to that pedestrian's lateral motion, as
+//! GazeNav's participants did (Fig. 4c). A steering decision is held for about a stride; one
+//! seen meanwhile waits its turn and draws the eye again (the walker checks the one it is about
+//! to act on), while the one being passed no longer does. Once the pedestrian has crossed the
+//! walker's line, the walker turns back towards the far side. At a building front it turns round
+//! and crosses again.
 
 use super::percept::Percepts;
 use super::steer::turn_towards;
@@ -30,16 +33,24 @@ pub struct CrossingParams {
     pub min_veer_deg: f64,
     /// Largest single veer step when passing behind someone, degrees.
     pub max_step_deg: f64,
-    /// How long a veer is held before heading back, s.
+    /// How long a steering decision (a veer) is held before the next one or heading back, s.
     pub hold_s: f64,
     /// Reaction latency from fixation to action, s.
     pub latency_s: f64,
+    /// Attention weight of the pedestrian the walker will pass behind next (seen, not yet
+    /// acted on), against 1–9 for the other crossing pedestrians.
+    #[serde(default = "default_pending_weight")]
+    pub pending_weight: f64,
+}
+
+fn default_pending_weight() -> f64 {
+    12.0
 }
 
 impl Default for CrossingParams {
     fn default() -> Self {
         CrossingParams {
-            speed: 1.12,
+            speed: 1.16,
             yield_factor: 0.85,
             clearance_m: 1.1,
             max_veer_deg: 60.0,
@@ -47,8 +58,9 @@ impl Default for CrossingParams {
             return_rate_deg_s: 60.0,
             min_veer_deg: 20.0,
             max_step_deg: 35.0,
-            hold_s: 0.6,
+            hold_s: 0.9,
             latency_s: 0.3,
+            pending_weight: default_pending_weight(),
         }
     }
 }
@@ -60,9 +72,11 @@ pub struct Crossing {
     percepts: Percepts,
     /// +1 crossing towards +y, −1 towards −y.
     goal_sign: f64,
-    yield_to: Option<u32>,
+    pending: Option<u32>,
+    passing: Option<u32>,
+    last_reaction: Option<(f64, u32)>,
     veer: f64,
-    yielding_until: f64,
+    committed_until: f64,
     last_t: f64,
     interests: Vec<Interest>,
 }
@@ -70,7 +84,12 @@ pub struct Crossing {
 impl Crossing {
     /// A walker about to cross towards `goal_sign` (±1 along y).
     pub fn new(params: CrossingParams, goal_sign: f64) -> Crossing {
-        Crossing { percepts: Percepts::new(params.latency_s), params, goal_sign, yield_to: None, veer: 0.0, yielding_until: 0.0, last_t: 0.0, interests: Vec::new() }
+        Crossing { percepts: Percepts::new(params.latency_s), params, goal_sign, pending: None, passing: None, last_reaction: None, veer: 0.0, committed_until: 0.0, last_t: 0.0, interests: Vec::new() }
+    }
+
+    /// The latest reaction, (time s, pedestrian passed behind), for analysis.
+    pub fn last_reaction(&self) -> Option<(f64, u32)> {
+        self.last_reaction
     }
 
     /// Lateral position of `p` at the time the walker reaches its depth, relative to the
@@ -88,9 +107,9 @@ impl Crossing {
 /// the walker's path: it moves across, is still coming towards the path (or on it) and will be
 /// near it when the walker gets there.
 fn threat(along: f64, lat: f64, lat_arrive: f64, v_lat: f64) -> bool {
-    let approaching = lat * v_lat < 0.0 || lat.abs() < 0.6;
-    let soon = lat.abs() / v_lat.abs().max(1e-6) < 6.0;
-    along > 0.3 && along < 10.0 && v_lat.abs() > 0.25 && approaching && soon && lat_arrive.abs() < 3.0
+    let approaching = lat * v_lat < 0.0 || lat.abs() < 1.0;
+    let soon = lat.abs() / v_lat.abs().max(1e-6) < 8.0;
+    along > 0.3 && along < 12.0 && v_lat.abs() > 0.25 && approaching && soon && lat_arrive.abs() < 5.0
 }
 
 impl Controller for Crossing {
@@ -102,43 +121,67 @@ impl Controller for Crossing {
         let hw = obs.scene.half_width;
         if ego.pos.y * self.goal_sign > hw - 1.6 {
             self.goal_sign = -self.goal_sign;
-            self.yield_to = None;
+            self.pending = None;
+            self.passing = None;
         }
         let goal = V2::new(0.0, self.goal_sign);
         let heading = ego.heading;
-        let turning = wrap_angle(heading - goal.angle()).abs() > 1.0;
-        // Decisions on what has just been seen.
-        // The latest pedestrian seen whose path cuts the walker's is the one to pass behind.
+        // Further off than any veer: turning round at a building front.
+        let turning = wrap_angle(heading - goal.angle()).abs() > p.max_veer_deg.to_radians() + 0.3;
+        // Decisions on what has just been seen: the latest pedestrian looked at whose path cuts
+        // the walker's is the next one to pass behind.
         for id in self.percepts.take_fresh() {
             let Some(pc) = self.percepts.get(id) else { continue };
             let (along, lat, lat_arrive, v_lat) = self.conflict(pc.pos_at(obs.t) - ego.pos, pc.vel, goal);
             if !turning && threat(along, lat, lat_arrive, v_lat) {
-                self.yield_to = Some(id);
+                self.pending = Some(id);
+            }
+        }
+        let max = p.max_veer_deg.to_radians();
+        // A steering decision is held for about a stride (`hold_s`) before the next one is taken:
+        // a pedestrian seen meanwhile waits its turn. So each veer follows one look, and what is
+        // fixated decides the next move rather than being overridden by the next glance.
+        if obs.t >= self.committed_until {
+            if let Some(id) = self.pending.take() {
+                match self.percepts.get(id) {
+                    Some(pc) if (pc.pos_at(obs.t) - ego.pos).dot(goal) > 0.2 && (pc.pos_at(obs.t) - ego.pos).dot(goal.left()) * pc.vel.dot(goal.left()).signum() < 1.0 => {
+                        // Aim behind it: at least a minimum veer away from its motion, more if
+                        // the point behind it needs more; never turning towards its motion.
+                        let now = pc.pos_at(obs.t);
+                        let behind = now - pc.vel.unit() * p.clearance_m;
+                        let away = -pc.vel.dot(goal.left()).signum();
+                        let needed = wrap_angle((behind - ego.pos).angle() - heading) * away;
+                        let step = needed.clamp(p.min_veer_deg.to_radians(), p.max_step_deg.to_radians());
+                        let dev = wrap_angle(heading - goal.angle()) + away * step;
+                        self.veer = dev.clamp(-max, max);
+                        self.committed_until = obs.t + p.hold_s;
+                        self.last_reaction = Some((obs.t, id));
+                        self.passing = Some(id);
+                    }
+                    _ => {}
+                }
+            }
+        }
+        // The veer is kept until the pedestrian being passed behind has crossed the walker's line
+        // (by the clearance): turning back earlier would cut across its path.
+        if obs.t >= self.committed_until {
+            if let Some(pc) = self.passing.and_then(|id| self.percepts.get(id)) {
+                let rel = pc.pos_at(obs.t) - ego.pos;
+                let v_lat = pc.vel.dot(goal.left());
+                if rel.dot(goal) > 0.0 && rel.dot(goal.left()) * v_lat.signum() < p.clearance_m {
+                    // Extended one control step at a time (50 Hz) while it is still in the way.
+                    self.committed_until = obs.t + 0.02;
+                } else {
+                    self.passing = None;
+                }
+            } else {
+                self.passing = None;
             }
         }
         let mut speed = p.speed;
         let mut target = goal.angle();
         let mut rate = p.return_rate_deg_s;
-        let max = p.max_veer_deg.to_radians();
-        if let Some(id) = self.yield_to {
-            match self.percepts.get(id) {
-                Some(pc) if (pc.pos_at(obs.t) - ego.pos).dot(goal) > 0.2 && (pc.pos_at(obs.t) - ego.pos).dot(goal.left()) * pc.vel.dot(goal.left()) < 0.6 => {
-                    // Aim behind it: at least a minimum veer away from its motion, more if the
-                    // point behind it needs more; never turning towards its motion.
-                    let now = pc.pos_at(obs.t);
-                    let behind = now - pc.vel.unit() * p.clearance_m;
-                    let away = -pc.vel.dot(goal.left()).signum();
-                    let needed = wrap_angle((behind - ego.pos).angle() - heading) * away;
-                    let step = needed.clamp(p.min_veer_deg.to_radians(), p.max_step_deg.to_radians());
-                    let dev = wrap_angle(heading - goal.angle()) + away * step;
-                    self.veer = dev.clamp(-max, max);
-                    self.yield_to = None;
-                    self.yielding_until = obs.t + p.hold_s;
-                }
-                _ => self.yield_to = None,
-            }
-        }
-        if obs.t < self.yielding_until {
+        if obs.t < self.committed_until {
             target = goal.angle() + self.veer;
             speed *= p.yield_factor;
             rate = p.react_rate_deg_s;
@@ -152,7 +195,14 @@ impl Controller for Crossing {
         self.interests.clear();
         for v in obs.visible {
             let (along, lat, lat_arrive, v_lat) = self.conflict(v.pos - ego.pos, v.vel, goal);
-            if threat(along, lat, lat_arrive, v_lat) {
+            if Some(v.id) == self.passing {
+                // Decided on: the eye moves on to the next.
+                continue;
+            }
+            if Some(v.id) == self.pending {
+                // The next one to pass behind is checked again before acting on it.
+                self.interests.push(Interest { ped: v.id, weight: p.pending_weight, role: Role::CrossingThreat });
+            } else if threat(along, lat, lat_arrive, v_lat) {
                 // The most urgent crossing draws the eye most: weight by the time to reach it.
                 let w = 1.0 + 8.0 * (-along / p.speed / 1.5).exp();
                 self.interests.push(Interest { ped: v.id, weight: w, role: Role::CrossingThreat });
