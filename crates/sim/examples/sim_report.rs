@@ -1,6 +1,7 @@
 //! Simulates every scenario and prints the statistics that docs/sim.md reports.
 //!
 //! `cargo run --release -p gazenav-sim --example sim_report -- OUT_DIR [MINUTES_PER_SCENARIO] [SEED]`
+//! (`SCEN=crossing` for one scenario, `CROWD=orca` for the ORCA crowd)
 
 use gazenav_data::{open_dataset, Scenario};
 use gazenav_sim::preset::{plan, simulate_dataset, DatasetSpec};
@@ -16,7 +17,13 @@ fn main() -> anyhow::Result<()> {
         Err(_) => Scenario::GAZENAV.to_vec(),
     };
     let spec = DatasetSpec { scenarios: scenarios.clone(), minutes_per_scenario: minutes, chunk_s: 36.0, participants: 4, width: 160, height: 120, seed };
-    let p = plan(&spec);
+    let mut p = plan(&spec);
+    if let Ok(name) = std::env::var("CROWD") {
+        let model = gazenav_sim::crowd::CrowdModel::by_name(&name).ok_or_else(|| anyhow::anyhow!("CROWD must be sfm or orca"))?;
+        for r in &mut p {
+            r.config.crowd.model = model;
+        }
+    }
     let t0 = std::time::Instant::now();
     simulate_dataset(&out, &p, &mut |_, _| {})?;
     let el = t0.elapsed().as_secs_f64();

@@ -4,7 +4,7 @@
 use crate::behaviour::crossing::CrossingParams;
 use crate::behaviour::following::FollowingParams;
 use crate::behaviour::overtaking::OvertakingParams;
-use crate::crowd::{CrowdConfig, Flow};
+use crate::crowd::{CrowdConfig, CrowdModel, Flow};
 use crate::ego::EgoParams;
 use crate::gaze::GazeParams;
 use crate::head::HeadParams;
@@ -95,6 +95,7 @@ impl SimConfig {
             ahead_m: if scenario == Scenario::Crossing { 30.0 } else { 40.0 },
             behind_m: if scenario == Scenario::Crossing { 30.0 } else { 12.0 },
             sfm: SfmParams::default(),
+            model: CrowdModel::Sfm,
         };
         // Crossing walkers watch the crossing traffic; followers and overtakers also glance at
         // the crowd around them (GazeNav: 98.6 % vs 88–95 % of fixations on people).

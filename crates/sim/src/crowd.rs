@@ -4,6 +4,7 @@
 //! for minutes while the simulated population stays bounded.
 
 use crate::geom::V2;
+use crate::orca::{obstacle_agents, orca_velocities, OrcaAgent, OrcaParams};
 use crate::scene::{Obstacle, Scene};
 use crate::sfm::{boundary_force, driving_force, pair_force, SfmParams};
 use rand::Rng;
@@ -75,8 +76,33 @@ pub struct CrowdConfig {
     pub ahead_m: f64,
     /// Window extent behind the ego, metres.
     pub behind_m: f64,
-    /// Social Force Model parameters.
+    /// Social Force Model parameters (also the ego-walker's body forces under either model).
     pub sfm: SfmParams,
+    /// Which model moves the pedestrians.
+    #[serde(default)]
+    pub model: CrowdModel,
+}
+
+/// The model that moves the pedestrians.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum CrowdModel {
+    /// The Social Force Model ([`crate::sfm`]), the default.
+    #[default]
+    Sfm,
+    /// ORCA ([`crate::orca`]).
+    Orca(OrcaParams),
+}
+
+impl CrowdModel {
+    /// `sfm` or `orca` (with the default ORCA parameters).
+    pub fn by_name(name: &str) -> Option<CrowdModel> {
+        match name {
+            "sfm" => Some(CrowdModel::Sfm),
+            "orca" => Some(CrowdModel::Orca(OrcaParams::default())),
+            _ => None,
+        }
+    }
 }
 
 /// The pedestrians and what is needed to keep their number steady.
@@ -237,15 +263,50 @@ impl Crowd {
         }
     }
 
-    /// Advances every pedestrian by `dt` seconds (semi-implicit Euler), with the ego as one more
-    /// walker to avoid. Neighbours are found by sorting on x, so a step costs O(n log n + n·k).
+    /// Advances every pedestrian by `dt` seconds with the configured model, with the ego as one
+    /// more walker to avoid. Neighbours are found by sorting on x, so a step costs
+    /// O(n log n + n·k).
     pub fn step(&mut self, scene: &Scene, ego: &EgoBody, dt: f64) {
-        let p = self.cfg.sfm;
         let n = self.peds.len();
         self.order.clear();
         self.order.extend(0..n);
         let peds = &self.peds;
         self.order.sort_by(|&a, &b| peds[a].pos.x.total_cmp(&peds[b].pos.x).then(peds[a].id.cmp(&peds[b].id)));
+        match self.cfg.model {
+            CrowdModel::Sfm => self.step_sfm(scene, ego, dt),
+            CrowdModel::Orca(o) => self.step_orca(&o, scene, ego, dt),
+        }
+    }
+
+    /// ORCA: new velocities from the current state, then positions moved by them.
+    fn step_orca(&mut self, o: &OrcaParams, scene: &Scene, ego: &EgoBody, dt: f64) {
+        let peds = &self.peds;
+        if peds.is_empty() {
+            return;
+        }
+        let agents: Vec<OrcaAgent> = peds.iter().map(|q| OrcaAgent { pos: q.pos, vel: q.vel, radius: q.radius }).collect();
+        let mut pref = Vec::with_capacity(peds.len());
+        for q in peds {
+            let a = self.rng.random_range(0.0..std::f64::consts::TAU);
+            let r = self.rng.random_range(0.0..o.perturbation.max(1e-12));
+            pref.push((q.dir * q.desired_speed + V2::from_angle(a) * r, o.max_speed_factor * q.desired_speed));
+        }
+        let (xmin, xmax) = peds.iter().fold((f64::MAX, f64::MIN), |(l, h), q| (l.min(q.pos.x), h.max(q.pos.x)));
+        let obstacles = scene.obstacles_in(xmin - o.neighbour_dist, xmax + o.neighbour_dist);
+        let mut others: Vec<OrcaAgent> = vec![OrcaAgent { pos: ego.pos, vel: ego.vel, radius: ego.radius }];
+        others.extend(obstacle_agents(&obstacles));
+        let vel = orca_velocities(o, &agents, &pref, &self.order, &others, scene, xmin, xmax, dt);
+        for (ped, v) in self.peds.iter_mut().zip(vel) {
+            ped.vel = v;
+            ped.pos += v * dt;
+        }
+    }
+
+    /// The Social Force Model, semi-implicit Euler.
+    fn step_sfm(&mut self, scene: &Scene, ego: &EgoBody, dt: f64) {
+        let p = self.cfg.sfm;
+        let n = self.peds.len();
+        let peds = &self.peds;
         let mut acc = vec![V2::ZERO; n];
         for (oi, &i) in self.order.iter().enumerate() {
             for &j in &self.order[oi + 1..] {

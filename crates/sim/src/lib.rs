@@ -1,6 +1,6 @@
 //! gazenav sim stage: the project's built-in data.
 //!
-//! A crowd moved by the Social Force Model ([`sfm`], [`crowd`]) in streets and a plaza
+//! A crowd moved by the Social Force Model ([`sfm`], [`crowd`]) or ORCA ([`orca`]) in streets and a plaza
 //! ([`scene`]); an ego-walker driven by a [`ego::Controller`] — the scripted GazeNav behaviours
 //! Following, Overtaking and Crossing ([`behaviour`]) or, later, a trained policy; a human-like
 //! eye at 200 Hz ([`gaze`]) that fixates what the walker's decisions depend on, which the walker
@@ -16,6 +16,7 @@ pub mod ego;
 pub mod gaze;
 pub mod geom;
 pub mod head;
+pub mod orca;
 pub mod overlay;
 pub mod participant;
 pub mod preset;

@@ -2,6 +2,7 @@
 //! GazeNav statistics each scenario must reproduce (docs/sim.md lists the measured values).
 
 use gazenav_data::{open_dataset, Recording, Scenario};
+use gazenav_sim::crowd::CrowdModel;
 use gazenav_sim::preset::{plan, preset_default, simulate_dataset, DatasetSpec};
 use gazenav_sim::stats::{gaze_leads_heading, recording_stats, RecordingStats};
 use std::path::{Path, PathBuf};
@@ -40,6 +41,40 @@ fn same_seed_gives_byte_identical_files() {
     simulate_dataset(c.path(), &plan(&DatasetSpec { seed: 12, ..spec }), &mut |_, _| {}).unwrap();
     let rec = files(c.path()).into_iter().find(|p| p.ends_with("agents.jsonl")).unwrap();
     assert_ne!(std::fs::read(a.path().join(&rec)).ok(), std::fs::read(c.path().join(&rec)).ok());
+}
+
+/// The ORCA crowd is as deterministic as the Social Force one, and its walkers keep their bodies
+/// apart in a real crowd (not just in the two-walker case of the unit test).
+#[test]
+fn orca_recordings_are_deterministic_and_walkers_keep_apart() {
+    let spec = DatasetSpec { scenarios: vec![Scenario::Following, Scenario::Crossing], minutes_per_scenario: 0.1, chunk_s: 6.0, participants: 1, width: 64, height: 48, seed: 5 };
+    let mut p = plan(&spec);
+    for r in &mut p {
+        r.config.crowd.model = CrowdModel::by_name("orca").unwrap();
+    }
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    simulate_dataset(a.path(), &p, &mut |_, _| {}).unwrap();
+    simulate_dataset(b.path(), &p, &mut |_, _| {}).unwrap();
+    let fa = files(a.path());
+    assert_eq!(fa, files(b.path()));
+    for f in &fa {
+        assert!(std::fs::read(a.path().join(f)).unwrap() == std::fs::read(b.path().join(f)).unwrap(), "{} differs", f.display());
+    }
+    let recs = open_dataset(a.path()).unwrap();
+    assert!(recs.iter().all(|r| r.meta.source["config"]["crowd"]["model"]["kind"] == "orca"));
+    // Share of pedestrian-frames with another pedestrian's centre closer than 0.4 m (bodies are
+    // 0.42–0.52 m across centre to centre when touching).
+    let (mut close, mut all) = (0usize, 0usize);
+    for r in &recs {
+        for fa in r.agents().unwrap() {
+            for (i, x) in fa.agents.iter().enumerate() {
+                all += 1;
+                close += fa.agents.iter().enumerate().any(|(j, y)| i != j && (x.pos[0] - y.pos[0]).hypot(x.pos[1] - y.pos[1]) < 0.4) as usize;
+            }
+        }
+    }
+    println!("ORCA: {close} of {all} pedestrian-frames closer than 0.4 m to another");
+    assert!(all > 1000 && (close as f64) < 0.002 * all as f64, "{close} of {all}");
 }
 
 fn mean(st: &[RecordingStats], f: impl Fn(&RecordingStats) -> f64) -> f64 {
