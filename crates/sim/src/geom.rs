@@ -108,6 +108,21 @@ impl SubAssign for V2 {
     }
 }
 
+/// `x.floor() as i64` without a call into libm (the default x86-64 target lacks SSE4.1's
+/// `roundsd`, so `f64::floor` is a function call, a few percent of the renderer's time);
+/// identical results for every finite `x` with |x| < 2⁶³ (and NaN → 0, as `as` gives).
+#[inline]
+pub fn floor_i64(x: f64) -> i64 {
+    let t = x as i64;
+    t.saturating_sub(((t as f64) > x) as i64)
+}
+
+/// `x.fract()` (x − trunc x) without a call into libm; identical for |x| < 2⁶³.
+#[inline]
+pub fn fract(x: f64) -> f64 {
+    x - (x as i64) as f64
+}
+
 /// Wraps an angle to (-π, π].
 pub fn wrap_angle(a: f64) -> f64 {
     let mut a = a % std::f64::consts::TAU;

@@ -2,12 +2,14 @@
 //!
 //! The background (sky, textured ground, building fronts with windows) is ray-cast per pixel;
 //! pedestrians and obstacles, all upright bodies of revolution, are drawn as perspective-correct
-//! billboards, far to near (painter's algorithm: every body stands on the ground inside the
-//! building fronts, so the background is always behind them and bodies only occlude each other).
+//! billboards with the painter's algorithm's result (every body stands on the ground inside the
+//! building fronts, so the background is always behind them and bodies only occlude each other):
+//! near to far, each pixel shaded only by the first body covering it, and the background
+//! ray-cast only for the pixels no body covers.
 //! Each pixel also records which body covers it, giving exact instance masks.
 
 use crate::crowd::Appearance;
-use crate::geom::{hash01, V2};
+use crate::geom::{floor_i64, fract, hash01, V2};
 use crate::head::CameraPose;
 use crate::scene::{Building, ObstacleKind, Scene, SceneKind, SEGMENT_M};
 use gazenav_data::Camera;
@@ -90,6 +92,7 @@ pub struct Renderer {
     pub light: Lighting,
     rays: Vec<[f64; 3]>,
     order: Vec<(f64, usize)>,
+    covered: Vec<bool>,
 }
 
 /// Where a world ray from `origin` along `dir` first meets the ground or a building front
@@ -100,7 +103,7 @@ pub fn scene_hit(scene: &Scene, origin: [f64; 3], dir: [f64; 3]) -> [f64; 3] {
 }
 
 /// Ray parameter and surface (0 ground, ±1 building front at ±y) of the background hit.
-fn background_t(scene: &Scene, o: [f64; 3], d: [f64; 3], building: &dyn Fn(f64, bool) -> Building) -> Option<(f64, i8)> {
+fn background_t(scene: &Scene, o: [f64; 3], d: [f64; 3], building: &impl Fn(f64, bool) -> Building) -> Option<(f64, i8)> {
     let tg = if d[2] < -1e-9 { -o[2] / d[2] } else { f64::INFINITY };
     let (tw, side) = if d[1] > 1e-9 {
         ((scene.half_width - o[1]) / d[1], 1i8)
@@ -196,7 +199,7 @@ impl Renderer {
                 rays.push([x / n, y / n, 1.0 / n]);
             }
         }
-        Renderer { image: RgbImage::new(w, h), slots: vec![0; (w * h) as usize], slot_ids: Vec::new(), cam, light, rays, order: Vec::new() }
+        Renderer { image: RgbImage::new(w, h), slots: vec![0; (w * h) as usize], slot_ids: Vec::new(), cam, light, rays, order: Vec::new(), covered: vec![false; (w * h) as usize] }
     }
 
     fn brightness(&self, t: f64) -> f32 {
@@ -222,14 +225,47 @@ impl Renderer {
             })
             .collect();
         let building = |x: f64, left: bool| -> Building {
-            let i = (x / SEGMENT_M).floor() as i64 - k0;
+            let i = floor_i64(x / SEGMENT_M) - k0;
             match cache.get(i.max(0) as usize) {
                 Some(b) if i >= 0 => b[left as usize],
                 _ => scene.building(x, left),
             }
         };
+        self.slots.iter_mut().for_each(|s| *s = 0);
+        self.covered.iter_mut().for_each(|c| *c = false);
+        self.slot_ids.clear();
+        // Slots are numbered far to near; bodies are drawn near to far, each pixel by the first
+        // body that covers it, and the background only where no body does. That is the
+        // painter's algorithm's picture (far to near, ties in list order) with every pixel
+        // shaded once.
+        self.order.clear();
+        for (i, b) in bodies.iter().enumerate() {
+            let c = pose.to_camera([b.pos.x, b.pos.y, 0.0]);
+            if c[2] > 0.3 && c[2] < 80.0 {
+                self.order.push((c[2], i));
+            }
+        }
+        self.order.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+        let order = std::mem::take(&mut self.order);
+        let mut slots = Vec::with_capacity(order.len());
+        for &(_, i) in &order {
+            slots.push(match bodies[i].body {
+                Body::Ped { id, .. } => {
+                    self.slot_ids.push(id);
+                    self.slot_ids.len() as u16
+                }
+                Body::Obstacle(_) => 0,
+            });
+        }
+        for (&(_, i), &slot) in order.iter().zip(&slots).rev() {
+            self.draw_body(pose, &bodies[i], slot, bright);
+        }
+        self.order = order;
         for v in 0..h {
             for u in 0..w {
+                if self.covered[v * w + u] {
+                    continue;
+                }
                 let dir = pose.to_world_dir(self.rays[v * w + u]);
                 let sky = mix(sky_lo, sky_hi, (dir[2] as f32 * 3.0).clamp(0.0, 1.0));
                 let c = match background_t(scene, pose.pos, dir, &building) {
@@ -239,7 +275,7 @@ impl Renderer {
                         let y = pose.pos[1] + dir[1] * t_hit;
                         let z = pose.pos[2] + dir[2] * t_hit;
                         let base = if side == 0 {
-                            let (ix, iy) = ((x / tile).floor() as i64, (y / tile).floor() as i64);
+                            let (ix, iy) = (floor_i64(x / tile), floor_i64(y / tile));
                             let (fx, fy) = (x / tile - ix as f64, y / tile - iy as f64);
                             let joint = fx < 0.05 || fy < 0.05;
                             let j = 0.92 + 0.16 * hash01(scene.seed, ix * 7919 + iy, 3) as f32;
@@ -250,9 +286,9 @@ impl Renderer {
                         } else {
                             let b = building(x, side > 0);
                             let seg = x / SEGMENT_M;
-                            let edge = (seg - seg.floor()) < 0.015;
-                            let fz = (z / b.storey).fract();
-                            let fxw = (x / b.window_dx).fract();
+                            let edge = (seg - floor_i64(seg) as f64) < 0.015;
+                            let fz = fract(z / b.storey);
+                            let fxw = fract(x / b.window_dx);
                             let ground_floor = z < b.storey;
                             let window = if ground_floor { fz > 0.1 && fz < 0.85 && fxw > 0.1 && fxw < 0.9 } else { fz > 0.35 && fz < 0.8 && fxw > 0.3 && fxw < 0.7 };
                             let col = if edge {
@@ -274,29 +310,6 @@ impl Renderer {
                 self.image.put_pixel(u as u32, v as u32, to_px(c));
             }
         }
-        self.slots.iter_mut().for_each(|s| *s = 0);
-        self.slot_ids.clear();
-        // Far to near.
-        self.order.clear();
-        for (i, b) in bodies.iter().enumerate() {
-            let c = pose.to_camera([b.pos.x, b.pos.y, 0.0]);
-            if c[2] > 0.3 && c[2] < 80.0 {
-                self.order.push((c[2], i));
-            }
-        }
-        self.order.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
-        let order = std::mem::take(&mut self.order);
-        for &(_, i) in &order {
-            let slot = match bodies[i].body {
-                Body::Ped { id, .. } => {
-                    self.slot_ids.push(id);
-                    self.slot_ids.len() as u16
-                }
-                Body::Obstacle(_) => 0,
-            };
-            self.draw_body(pose, &bodies[i], slot, bright);
-        }
-        self.order = order;
     }
 
     fn draw_body(&mut self, pose: &CameraPose, b: &Placed, slot: u16, bright: f32) {
@@ -336,9 +349,11 @@ impl Renderer {
             let fog = 1.0 - (-z / l.fog_m).exp() as f32;
             for u in u0..=u1 {
                 let dx = u as f64 + 0.5 - axis;
-                if dx.abs() < gap_px {
+                let k = (v * w + u) as usize;
+                if dx.abs() < gap_px || self.covered[k] {
                     continue;
                 }
+                self.covered[k] = true;
                 let nx = (dx / hw_px.max(1e-6)).clamp(-1.0, 1.0);
                 let nz = -(1.0 - nx * nx).sqrt();
                 let ndot = (nx * sun_c[0] + nz * sun_c[1]).max(0.0) as f32;
@@ -346,7 +361,7 @@ impl Renderer {
                 let c = mix([col[0] * lit, col[1] * lit, col[2] * lit], fog_sky, fog);
                 let c = [c[0] * l.tint[0], c[1] * l.tint[1], c[2] * l.tint[2]];
                 self.image.put_pixel(u as u32, v as u32, to_px(c));
-                self.slots[(v * w + u) as usize] = slot;
+                self.slots[k] = slot;
             }
         }
     }
