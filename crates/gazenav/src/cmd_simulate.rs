@@ -3,6 +3,8 @@
 
 use clap::{Args, ValueEnum};
 use gazenav_data::Scenario;
+use gazenav_sim::crowd::CrowdModel;
+use gazenav_sim::orca::OrcaParams;
 use gazenav_sim::preset::{plan, preset_spec, simulate_dataset, DatasetSpec};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
@@ -18,6 +20,15 @@ pub enum ScenarioChoice {
     Crossing,
     /// All three.
     All,
+}
+
+/// Which model moves the crowd.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum CrowdChoice {
+    /// Social Force Model (Helbing & Molnár 1995; Moussaïd et al. 2009).
+    Sfm,
+    /// ORCA, optimal reciprocal collision avoidance (van den Berg et al. 2011).
+    Orca,
 }
 
 /// Arguments of `gazenav simulate`.
@@ -50,6 +61,9 @@ pub struct SimulateArgs {
     /// A named dataset preset (`default`): overrides scenario, minutes, size and participants.
     #[arg(long)]
     pub preset: Option<String>,
+    /// Crowd model (kept in each recording's `meta.json`).
+    #[arg(long, value_enum, default_value_t = CrowdChoice::Sfm)]
+    pub crowd: CrowdChoice,
 }
 
 /// Runs `gazenav simulate`.
@@ -73,7 +87,14 @@ pub fn run(a: SimulateArgs) -> anyhow::Result<()> {
             seed: a.seed,
         },
     };
-    let recordings = plan(&spec);
+    let mut recordings = plan(&spec);
+    let model = match a.crowd {
+        CrowdChoice::Sfm => CrowdModel::Sfm,
+        CrowdChoice::Orca => CrowdModel::Orca(OrcaParams::default()),
+    };
+    for r in &mut recordings {
+        r.config.crowd.model = model;
+    }
     let total: f64 = recordings.iter().map(|r| r.config.duration_s).sum();
     let bar = ProgressBar::new(total.ceil() as u64);
     bar.set_style(
