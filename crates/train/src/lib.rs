@@ -24,6 +24,7 @@ pub mod trainer;
 pub mod tasks;
 pub mod run;
 pub mod eval;
+pub mod deploy;
 
 pub use clip::clip_grad_norm;
 pub use saliency::{Saliency, SaliencyMatcher, DEFAULT_TAU};

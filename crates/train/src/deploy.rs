@@ -1,0 +1,428 @@
+//! The deployed Gaze2Nav control loop with a per-frame feature cache: one call of
+//! [`Pipeline::step`] per new camera frame runs the Gaze Predictor → Semantic Saliency Matching →
+//! Motion Planner, as a robot would (no human gaze: the gaze history is the predictor's own past
+//! predictions, as `eval`'s deployment mode).
+//!
+//! # What is cached ([`CacheMode::Cached`])
+//! Every model input of step `t` except the newest frame, its mask and the newest gaze was already
+//! seen at an earlier step, and in inference (BatchNorm running statistics, no dropout, no
+//! stochastic depth) every per-image encoding is a function of that image alone. So the pipeline
+//! keeps, in ring buffers of the last T+1 steps:
+//! - the Gaze Predictor's **global frame token** (`FrameTokenizer`: EfficientNet → pooled →
+//!   `Linear`, `[1, 1, d]`) of each frame;
+//! - the planner's global frame token of each frame (the planner has its own EfficientNet);
+//! - the planner's global **mask token** of each `M_s`: a past step's saliency mask is fixed once
+//!   computed (it depends on ĝ_s and the instances at s only), so it is encoded once too;
+//! - the gaze-history token (`GazeCnn` of the heatmap of ĝ_s, before positions are added) of
+//!   each of its own last T predictions (an empty heatmap where there was none).
+//!
+//! Patch tokens are only used for the *current* frame and mask, so none are kept. The positions
+//! (sinusoidal, by index in the window) move with the window, so the Transformers themselves are
+//! recomputed every step (no KV cache is possible). Per step the cached pipeline therefore runs
+//! three EfficientNet passes on one image (predictor frame, planner frame, planner mask), one
+//! `GazeCnn` pass, and the three Transformers; the uncached one ([`CacheMode::Uncached`], which
+//! calls the models' own `forward` on the whole window) runs each EfficientNet on T+1 images.
+//! An all-zero mask (no salient pedestrian) has constant tokens, computed once.
+//!
+//! Until T+1 frames have been seen there is no gaze prediction and no plan (as in `eval`: the
+//! predictor runs where frames t−T … t exist); Semantic Saliency Matching still runs with no
+//! gaze, so the masks of those steps exist when the planner needs them.
+
+use crate::dataset::{heatmap, SIGMA_PX_AT_1600};
+use crate::saliency::SaliencyMatcher;
+use burn::module::Module;
+use burn::tensor::activation::sigmoid;
+use burn::tensor::{Device, Tensor, TensorData};
+use gazenav_data::FrameInstances;
+use gazenav_models::gaze_predictor::readout_and_patches;
+use gazenav_models::tokens::{sinusoidal, waypoints_from_deltas, FrameTokenizer};
+use gazenav_models::{FrameBatch, GazeInput, GazePredictor, ModelPreset, MotionPlanner, PlannerInput};
+use std::collections::{BTreeSet, VecDeque};
+
+/// Whether [`Pipeline`] reuses the encodings of earlier steps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CacheMode {
+    /// Encode each frame, mask and gaze once; keep the tokens of the last T+1 steps.
+    Cached,
+    /// Keep raw frames, masks and gaze; call `GazePredictor::forward` and
+    /// `MotionPlanner::forward` on the whole window every step (the reference).
+    Uncached,
+}
+
+/// The output of one control step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControlOutput {
+    /// Step index (0 for the first frame).
+    pub step: u64,
+    /// ĝ_t, normalised image coordinates; None until T+1 frames have been seen.
+    pub gaze: Option<[f32; 2]>,
+    /// Salient track ids at t (Semantic Saliency Matching with ĝ_t).
+    pub salient: BTreeSet<u32>,
+    /// `M_t` at the model input, `H·W` of 0/1 (what the planner sees).
+    pub mask: Vec<f32>,
+    /// k waypoints (x forward, y left, m, walker frame at t); None until T+1 frames.
+    pub waypoints: Option<Vec<[f32; 2]>>,
+}
+
+/// Cached tokens of one step.
+#[derive(Debug, Clone)]
+struct StepTokens {
+    gaze_frame: Tensor<3>,
+    plan_frame: Tensor<3>,
+    plan_mask: Tensor<3>,
+}
+
+/// Raw inputs of one step (uncached mode).
+#[derive(Debug, Clone)]
+struct StepRaw {
+    frame: Vec<f32>,
+    mask: Vec<f32>,
+}
+
+/// The deployed Gaze Predictor → Semantic Saliency Matching → Motion Planner loop.
+pub struct Pipeline {
+    gaze: GazePredictor,
+    planner: MotionPlanner,
+    matcher: SaliencyMatcher,
+    mode: CacheMode,
+    device: Device,
+    input: [usize; 2],
+    past: usize,
+    future: usize,
+    sigma: f64,
+    camera: (u32, u32),
+    t: u64,
+    // Cached mode.
+    tokens: VecDeque<StepTokens>,
+    gaze_tokens: VecDeque<Tensor<3>>,
+    empty_gaze_token: Option<Tensor<3>>,
+    empty_mask_tokens: Option<(Tensor<3>, Tensor<3>)>,
+    pos_gaze_vis: Tensor<3>,
+    pos_gaze_hist: Tensor<3>,
+    pos_plan: Tensor<3>,
+    // Uncached mode.
+    raw: VecDeque<StepRaw>,
+    past_gaze: VecDeque<Option<[f64; 2]>>,
+}
+
+/// Nearest-neighbour resize of a binary mask to the model input (the rule `dataset` uses for
+/// the training masks).
+fn resize_mask(mask: &[bool], w: usize, h: usize, input: [usize; 2]) -> Vec<f32> {
+    let [oh, ow] = input;
+    let mut out = vec![0f32; oh * ow];
+    if !mask.iter().any(|&b| b) {
+        return out;
+    }
+    for y in 0..oh {
+        let sy = ((y as f64 + 0.5) * h as f64 / oh as f64) as usize;
+        for x in 0..ow {
+            let sx = ((x as f64 + 0.5) * w as f64 / ow as f64) as usize;
+            out[y * ow + x] = mask[sy.min(h - 1) * w + sx.min(w - 1)] as u8 as f32;
+        }
+    }
+    out
+}
+
+fn host(t: Tensor<2>) -> Vec<f32> {
+    t.into_data().convert::<f32>().try_to_vec::<f32>().expect("f32 tensor")
+}
+
+impl Pipeline {
+    /// A pipeline for models of preset `p` on an inference (non-autodiff) `device`, for camera
+    /// frames whose instance masks are `camera = (width, height)` pixels, with saliency memory
+    /// `tau` steps.
+    pub fn new(p: &ModelPreset, gaze: GazePredictor, planner: MotionPlanner, camera: (u32, u32), tau: u64, mode: CacheMode, device: &Device) -> Self {
+        let (d, steps, n) = (p.d(), p.past + 1, p.patches());
+        Pipeline {
+            gaze: gaze.valid(),
+            planner: planner.valid(),
+            matcher: SaliencyMatcher::new(tau, camera.0, camera.1),
+            mode,
+            device: device.clone(),
+            input: p.input,
+            past: p.past,
+            future: p.future,
+            sigma: SIGMA_PX_AT_1600 * p.input[1] as f64 / 1600.0,
+            camera,
+            t: 0,
+            tokens: VecDeque::new(),
+            gaze_tokens: VecDeque::new(),
+            empty_gaze_token: None,
+            empty_mask_tokens: None,
+            pos_gaze_vis: sinusoidal(steps + n, d, device).unsqueeze::<3>(),
+            pos_gaze_hist: sinusoidal(p.past, d, device).unsqueeze::<3>(),
+            pos_plan: sinusoidal(steps + n, d, device).unsqueeze::<3>(),
+            raw: VecDeque::new(),
+            past_gaze: VecDeque::new(),
+        }
+    }
+
+    /// The cache mode.
+    pub fn mode(&self) -> CacheMode {
+        self.mode
+    }
+
+    /// Forgets every past step (a new recording or a restart).
+    pub fn reset(&mut self) {
+        self.t = 0;
+        self.matcher.reset();
+        self.tokens.clear();
+        self.gaze_tokens.clear();
+        self.raw.clear();
+        self.past_gaze.clear();
+    }
+
+    fn image(&self, v: &[f32], channels: usize) -> FrameBatch {
+        let [h, w] = self.input;
+        let t = Tensor::<4>::from_data(TensorData::new(v.to_vec(), [1, channels, h, w]), &self.device);
+        FrameBatch::new(t, vec![0], 1, 1)
+    }
+
+    /// Global token `[1, 1, d]` and patch tokens `[1, h·w, d]` of one image.
+    fn encode(tok: &FrameTokenizer, img: &FrameBatch) -> (Tensor<3>, Tensor<3>) {
+        let t = tok.tokens(img);
+        (t.global, t.patches)
+    }
+
+    fn gaze_token(&mut self, g: Option<[f64; 2]>) -> Tensor<3> {
+        if g.is_none() {
+            if let Some(t) = &self.empty_gaze_token {
+                return t.clone();
+            }
+        }
+        let [h, w] = self.input;
+        let hm = Tensor::<4>::from_data(TensorData::new(heatmap(g, self.input, self.sigma), [1, 1, h, w]), &self.device);
+        let tok = self.gaze.heatmaps.forward(hm);
+        if g.is_none() {
+            self.empty_gaze_token = Some(tok.clone());
+        }
+        tok
+    }
+
+    /// One control step: the newest frame (`3·H·W` ImageNet-normalised RGB at the model input,
+    /// as `dataset` prepares frames) and the tracked instances visible in it.
+    ///
+    /// # Errors
+    /// If an instance mask is malformed or not of the camera size.
+    pub fn step(&mut self, frame: &[f32], instances: &FrameInstances) -> anyhow::Result<ControlOutput> {
+        let [h, w] = self.input;
+        anyhow::ensure!(frame.len() == 3 * h * w, "frame has {} values, the model input needs 3·{h}·{w}", frame.len());
+        let out = match self.mode {
+            CacheMode::Cached => self.step_cached(frame, instances)?,
+            CacheMode::Uncached => self.step_uncached(frame, instances)?,
+        };
+        self.t += 1;
+        Ok(out)
+    }
+
+    fn saliency(&mut self, instances: &FrameInstances, gaze: Option<[f32; 2]>) -> anyhow::Result<(BTreeSet<u32>, Vec<f32>)> {
+        let g = gaze.map(|g| [g[0] as f64, g[1] as f64]);
+        let s = self.matcher.step(self.t, instances, g).map_err(|e| anyhow::anyhow!("step {}: {e}", self.t))?;
+        let mask = resize_mask(&s.mask, self.camera.0 as usize, self.camera.1 as usize, self.input);
+        Ok((s.ids, mask))
+    }
+
+    fn step_cached(&mut self, frame: &[f32], instances: &FrameInstances) -> anyhow::Result<ControlOutput> {
+        let steps = self.past + 1;
+        if self.gaze_tokens.is_empty() {
+            let e = self.gaze_token(None);
+            self.gaze_tokens.extend(std::iter::repeat_n(e, self.past));
+        }
+        let img = self.image(frame, 3);
+        // Gaze Predictor: encode the new frame only.
+        let (gf, gp) = Self::encode(&self.gaze.frames, &img);
+        let full = self.tokens.len() + 1 >= steps;
+        let gaze = if full {
+            let mut glob: Vec<Tensor<3>> = self.tokens.iter().skip(self.tokens.len() + 1 - steps).map(|s| s.gaze_frame.clone()).collect();
+            glob.push(gf.clone());
+            Some(self.gaze_forward(glob, gp))
+        } else {
+            None
+        };
+        let (salient, mask) = self.saliency(instances, gaze)?;
+        // Planner: the new frame and the new mask.
+        let (pf, pp) = Self::encode(&self.planner.frames, &img);
+        let (mf, mp) = if mask.iter().all(|&v| v == 0.0) {
+            match &self.empty_mask_tokens {
+                Some(t) => t.clone(),
+                None => {
+                    let t = Self::encode(&self.planner.masks, &self.image(&mask, 1));
+                    self.empty_mask_tokens = Some(t.clone());
+                    t
+                }
+            }
+        } else {
+            Self::encode(&self.planner.masks, &self.image(&mask, 1))
+        };
+        self.tokens.push_back(StepTokens { gaze_frame: gf, plan_frame: pf, plan_mask: mf });
+        while self.tokens.len() > steps {
+            self.tokens.pop_front();
+        }
+        let waypoints = full.then(|| self.planner_forward(pp, mp));
+        // The new prediction joins the gaze history (encoded once).
+        let tok = self.gaze_token(gaze.map(|g| [g[0] as f64, g[1] as f64]));
+        self.gaze_tokens.push_back(tok);
+        self.gaze_tokens.pop_front();
+        Ok(ControlOutput { step: self.t, gaze, salient, mask, waypoints })
+    }
+
+    /// `GazePredictor::forward` from cached global tokens (oldest first) and the current patches.
+    fn gaze_forward(&self, glob: Vec<Tensor<3>>, patches: Tensor<3>) -> [f32; 2] {
+        let g = &self.gaze;
+        let d = patches.dims()[2];
+        let steps = glob.len();
+        let n = patches.dims()[1];
+        let vis = Tensor::cat(vec![Tensor::cat(glob, 1), patches], 1) + self.pos_gaze_vis.clone();
+        let vis = Tensor::cat(vec![g.readout_visual.val(), vis], 1);
+        let vo = g.visual.forward(vis);
+        let (r, _) = readout_and_patches(steps, n);
+        let hist = Tensor::cat(self.gaze_tokens.iter().cloned().collect(), 1) + self.pos_gaze_hist.clone();
+        let hist = Tensor::cat(vec![g.readout_gaze.val(), hist], 1);
+        let go = g.gaze.forward(hist);
+        let rv = vo.hidden.slice([0..1, r..r + 1, 0..d]).reshape([1, d]);
+        let rg = go.hidden.slice([0..1, 0..1, 0..d]).reshape([1, d]);
+        let v = host(sigmoid(g.head.forward(Tensor::cat(vec![rv, rg], 1))));
+        [v[0], v[1]]
+    }
+
+    /// `MotionPlanner::forward` from the cached global tokens of the window (the newest step is
+    /// already in the ring) and the current frame's and mask's patches.
+    fn planner_forward(&self, frame_patches: Tensor<3>, mask_patches: Tensor<3>) -> Vec<[f32; 2]> {
+        let m = &self.planner;
+        let d = frame_patches.dims()[2];
+        let fg = Tensor::cat(self.tokens.iter().map(|s| s.plan_frame.clone()).collect(), 1);
+        let mg = Tensor::cat(self.tokens.iter().map(|s| s.plan_mask.clone()).collect(), 1);
+        let emb = m.modality.val();
+        let e0 = emb.clone().slice([0..1, 0..d]).unsqueeze::<3>();
+        let e1 = emb.slice([1..2, 0..d]).unsqueeze::<3>();
+        let ft = Tensor::cat(vec![fg, frame_patches], 1) + self.pos_plan.clone() + e0;
+        let mt = Tensor::cat(vec![mg, mask_patches], 1) + self.pos_plan.clone() + e1;
+        let seq = Tensor::cat(vec![m.readout.val(), ft, mt], 1);
+        let out = m.encoder.forward(seq);
+        let hdn = out.hidden.slice([0..1, 0..1, 0..d]).reshape([1, d]);
+        let wp = waypoints_from_deltas(m.head.forward(hdn), self.future).reshape([1, 2 * self.future]);
+        host(wp).chunks(2).map(|c| [c[0], c[1]]).collect()
+    }
+
+    fn step_uncached(&mut self, frame: &[f32], instances: &FrameInstances) -> anyhow::Result<ControlOutput> {
+        let steps = self.past + 1;
+        let [h, w] = self.input;
+        if self.past_gaze.is_empty() {
+            self.past_gaze.extend(std::iter::repeat_n(None, self.past));
+        }
+        self.raw.push_back(StepRaw { frame: frame.to_vec(), mask: vec![] });
+        while self.raw.len() > steps {
+            self.raw.pop_front();
+        }
+        let full = self.raw.len() == steps;
+        let index: Vec<usize> = (0..steps).collect();
+        let frames = full.then(|| {
+            let v: Vec<f32> = self.raw.iter().flat_map(|r| r.frame.iter().copied()).collect();
+            FrameBatch::new(Tensor::<4>::from_data(TensorData::new(v, [steps, 3, h, w]), &self.device), index.clone(), 1, steps)
+        });
+        let gaze = frames.as_ref().map(|f| {
+            let hm: Vec<f32> = self.past_gaze.iter().flat_map(|&g| heatmap(g, self.input, self.sigma)).collect();
+            let heatmaps = Tensor::<4>::from_data(TensorData::new(hm, [1, self.past, h, w]), &self.device);
+            let v = host(self.gaze.forward(&GazeInput { frames: f.clone(), heatmaps }).gaze);
+            [v[0], v[1]]
+        });
+        let (salient, mask) = self.saliency(instances, gaze)?;
+        self.raw.back_mut().expect("pushed").mask = mask.clone();
+        let waypoints = frames.map(|f| {
+            let v: Vec<f32> = self.raw.iter().flat_map(|r| r.mask.iter().copied()).collect();
+            let masks = FrameBatch::new(Tensor::<4>::from_data(TensorData::new(v, [steps, 1, h, w]), &self.device), index, 1, steps);
+            let wp = self.planner.forward(&PlannerInput { frames: f, masks }).waypoints.reshape([1, 2 * self.future]);
+            host(wp).chunks(2).map(|c| [c[0], c[1]]).collect()
+        });
+        self.past_gaze.push_back(gaze.map(|g| [g[0] as f64, g[1] as f64]));
+        self.past_gaze.pop_front();
+        Ok(ControlOutput { step: self.t, gaze, salient, mask, waypoints })
+    }
+}
+
+/// A synthetic scene for tests and benchmarks, `camera = (w, h)` masks as rectangles: pedestrian
+/// 1 covers the whole view (so any ĝ hits it), pedestrian 2 drifts right by one column per
+/// step, pedestrian 3 stands bottom right, and one untracked detection top right; every third
+/// step (t mod 3 = 2) nobody is in view, so `M_t` is empty.
+pub fn synthetic_instances(t: u64, camera: (u32, u32)) -> FrameInstances {
+    use gazenav_data::{Instance, Rle};
+    let (w, h) = camera;
+    let rect = |id: Option<u32>, x0: u32, x1: u32, y0: u32, y1: u32| {
+        let mut m = vec![false; (w * h) as usize];
+        for y in y0..y1.min(h) {
+            for x in x0..x1.min(w) {
+                m[(y * w + x) as usize] = true;
+            }
+        }
+        Instance { track_id: id, bbox: [x0 as f64, y0 as f64, (x1 - x0) as f64, (y1 - y0) as f64], mask: Rle::encode(&m, w, h).to_json(), ground: None, velocity: None }
+    };
+    let mut instances = vec![];
+    if t % 3 != 2 {
+        let x = (t as u32) % (w / 4);
+        instances.push(rect(Some(1), 0, w, 0, h));
+        instances.push(rect(Some(2), x, x + w / 8, h / 4, h / 2));
+        instances.push(rect(Some(3), w * 4 / 5, w * 19 / 20, h * 3 / 5, h));
+        instances.push(rect(None, w - w / 10, w, 0, h / 5));
+    }
+    FrameInstances { frame: t as u32, t_ns: t as i64 * 200_000_000, instances }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use burn::tensor::Distribution;
+
+    /// The cached pipeline gives the uncached forward's outputs (within 1e-4) on the same
+    /// frames and instances, through the warm-up steps, full windows, empty and non-empty masks.
+    #[test]
+    fn cached_equals_uncached() {
+        let dev = Device::flex();
+        dev.seed(11);
+        let p = ModelPreset::tiny();
+        let g = GazePredictor::new(&p, &dev);
+        let m = MotionPlanner::new(&p, &dev);
+        let cam = (160, 120);
+        let mut a = Pipeline::new(&p, g.clone(), m.clone(), cam, 2, CacheMode::Cached, &dev);
+        let mut b = Pipeline::new(&p, g, m, cam, 2, CacheMode::Uncached, &dev);
+        let [h, w] = p.input;
+        let (mut planned, mut empty, mut full, mut max_diff) = (0, 0, 0, 0f32);
+        for t in 0..(p.past as u64 + 5) {
+            let frame = host(Tensor::<4>::random([1, 3, h, w], Distribution::Normal(0.0, 1.0), &dev).reshape([1, 3 * h * w]));
+            let inst = synthetic_instances(t, cam);
+            let x = a.step(&frame, &inst).unwrap();
+            let y = b.step(&frame, &inst).unwrap();
+            assert_eq!(x.step, t);
+            assert_eq!(x.gaze.is_some(), t >= p.past as u64);
+            assert_eq!(x.salient, y.salient, "step {t}");
+            assert_eq!(x.mask, y.mask, "step {t}");
+            match (x.gaze, y.gaze) {
+                (Some(u), Some(v)) => {
+                    max_diff = max_diff.max((u[0] - v[0]).abs()).max((u[1] - v[1]).abs());
+                    assert!((u[0] - v[0]).abs() < 1e-4 && (u[1] - v[1]).abs() < 1e-4, "step {t}: {u:?} vs {v:?}");
+                }
+                (None, None) => {}
+                _ => panic!("step {t}: gaze presence differs"),
+            }
+            match (&x.waypoints, &y.waypoints) {
+                (Some(u), Some(v)) => {
+                    planned += 1;
+                    assert_eq!(u.len(), p.future);
+                    for (q, r) in u.iter().zip(v) {
+                        max_diff = max_diff.max((q[0] - r[0]).abs()).max((q[1] - r[1]).abs());
+                        assert!((q[0] - r[0]).abs() < 1e-4 && (q[1] - r[1]).abs() < 1e-4, "step {t}: {u:?} vs {v:?}");
+                    }
+                }
+                (None, None) => {}
+                _ => panic!("step {t}: plan presence differs"),
+            }
+            if x.mask.iter().all(|&v| v == 0.0) { empty += 1 } else { full += 1 }
+        }
+        eprintln!("cached vs uncached: largest difference {max_diff:e} over {planned} planned steps");
+        assert_eq!(planned, 5);
+        assert!(empty > 0 && full > 0, "empty {empty}, non-empty {full}");
+        // After a reset the cache starts over.
+        a.reset();
+        let frame = vec![0f32; 3 * h * w];
+        assert!(a.step(&frame, &synthetic_instances(0, cam)).unwrap().gaze.is_none());
+    }
+}
