@@ -1,10 +1,16 @@
 //! `gazenav demo`: the README's main job, on built-in simulated data.
 //!
-//! Today it runs every stage that exists end to end — simulate the default dataset, inspect it,
-//! analyse where the simulated walkers look (Table 1, Fig. 4) — and reproduces the protocol
-//! checks of the perception stage on the shared real data (ETH/UCY constant-velocity baseline,
-//! SORT on MOT15 TUD-Campus) when `../shared/data` is present. Training and comparing Gaze2Nav
-//! with ViNT, the demo's final form, arrives with the Gaze2Nav models.
+//! Every stage end to end: simulate the default dataset, inspect it, analyse where the simulated
+//! walkers look (Table 1, Fig. 4), reproduce the perception stage's protocol checks on the shared
+//! real data (ETH/UCY constant-velocity baseline, SORT on MOT15 TUD-Campus) when `../shared/data`
+//! is present, then train the tiny Gaze2Nav and ViNT on the simulated recordings, evaluate both on
+//! the held-out recordings (Gaze2Nav in deployment and teacher-forced mode), print a Table 2-style
+//! comparison and write `DIR/results.json` (`{"models": [{"name", "mode", "ade", "fde",
+//! "frechet", "cos_sim", "ade_by_scenario", "gaze_mae_px", "saliency_f1"}, …]}`) and
+//! `DIR/report.md`.
+//!
+//! A killed demo resumes: the simulator is deterministic, and training continues from the runs'
+//! checkpoints (`DIR/runs/{vint,gaze2nav}`) when their settings are unchanged.
 
 use anyhow::Context;
 use clap::Args;
@@ -24,7 +30,21 @@ pub struct DemoArgs {
     /// the repository or the current folder.
     #[arg(long)]
     pub shared: Option<PathBuf>,
+    /// Training epochs of ViNT; Gaze2Nav trains each of its planner phases for half of them (the
+    /// planner sees as many epochs as ViNT) and its gaze predictor for the same number.
+    #[arg(long, default_value_t = DEFAULT_EPOCHS)]
+    pub epochs: usize,
+    /// Cap on batches per epoch (quick runs); default: every batch.
+    #[arg(long)]
+    pub max_batches: Option<usize>,
+    /// Skip training and evaluating the models (the data and analysis stages only).
+    #[arg(long)]
+    pub no_train: bool,
 }
+
+/// Default ViNT epochs of the demo, chosen so the whole demo stays within 15 minutes on 2 CPU
+/// cores (docs/train.md has the timings).
+pub const DEFAULT_EPOCHS: usize = 4;
 
 fn find_shared(given: &Option<PathBuf>) -> Option<PathBuf> {
     if let Some(p) = given {
@@ -42,7 +62,7 @@ pub fn run(a: DemoArgs) -> anyhow::Result<()> {
     let mut report = String::from("# gazenav demo\n\n");
 
     // 1. Simulated dataset.
-    eprintln!("[1/4] simulating the default dataset (seed {}) into {}", a.seed, dataset.display());
+    eprintln!("[1/5] simulating the default dataset (seed {}) into {}", a.seed, dataset.display());
     let bar = ProgressBar::new(1000);
     bar.set_style(ProgressStyle::with_template("{bar:40} {percent:>3}% {elapsed} (eta {eta}) {msg}").expect("template"));
     let recs = gazenav_sim::preset_default(&dataset, a.seed, &mut |done, total| {
@@ -54,7 +74,7 @@ pub fn run(a: DemoArgs) -> anyhow::Result<()> {
     report += &format!("Simulated dataset: {} recordings in `{}` (seed {}).\n\n", recs.len(), dataset.display(), a.seed);
 
     // 2. Inspect.
-    eprintln!("[2/4] inspecting");
+    eprintln!("[2/5] inspecting");
     let mut rows = vec![];
     for r in gazenav_data::open_dataset(&dataset)? {
         rows.push(gazenav_data::summary::summarize(&r)?);
@@ -65,7 +85,7 @@ pub fn run(a: DemoArgs) -> anyhow::Result<()> {
     report += &format!("Inspect: {:.1} min in total, {} frames, {} gaze samples (`inspect.json`).\n\n", minutes, rows.iter().map(|r| r.frames).sum::<usize>(), rows.iter().map(|r| r.gaze_samples).sum::<usize>());
 
     // 3. Gaze analysis.
-    eprintln!("[3/4] gaze analysis (Table 1, Fig. 4)");
+    eprintln!("[3/5] gaze analysis (Table 1, Fig. 4)");
     let analysis = a.out.join("analysis");
     let r = gazenav_gaze::report::analyze(&dataset, &analysis, &gazenav_gaze::report::AnalyzeOptions::default())?;
     let table = gazenav_gaze::table1::markdown(&r.rows);
@@ -73,7 +93,7 @@ pub fn run(a: DemoArgs) -> anyhow::Result<()> {
     report += &format!("## Table 1 (simulated)\n\n{table}\n{} gaze–motion coupling points; violin plots in `analysis/`.\n\n", r.coupling_points);
 
     // 4. Perception protocol checks on real data.
-    eprintln!("[4/4] perception checks on shared real data");
+    eprintln!("[4/5] perception checks on shared real data");
     match find_shared(&a.shared) {
         Some(shared) => {
             let eth = shared.join("data/ethucy");
@@ -99,10 +119,79 @@ pub fn run(a: DemoArgs) -> anyhow::Result<()> {
             report += "Real-data checks skipped: ../shared/data not found.\n\n";
         }
     }
-    report += "Not yet in the demo: training Gaze2Nav and ViNT and comparing them (Table 2); see the README's status.\n";
+    if a.no_train {
+        report += "Training and evaluation skipped (`--no-train`).\n";
+    } else {
+        eprintln!("[5/5] training and evaluating tiny ViNT and Gaze2Nav");
+        report += &train_and_compare(&a, &dataset)?;
+    }
     atomic_write(&a.out.join("report.md"), report.as_bytes())?;
     eprintln!("report: {}", a.out.join("report.md").display());
     Ok(())
+}
+
+/// Trains ViNT and Gaze2Nav (tiny preset, seed = the demo's seed), evaluates both on the
+/// held-out recordings and writes `results.json`; returns the report's section.
+fn train_and_compare(a: &DemoArgs, dataset: &Path) -> anyhow::Result<String> {
+    use gazenav_train::{EvalMode, ModelKind, TrainConfig};
+    let runs = a.out.join("runs");
+    let mut rows: Vec<gazenav_train::EvalResult> = vec![];
+    let mut secs = vec![];
+    for model in [ModelKind::Vint, ModelKind::Gaze2nav] {
+        let out = runs.join(model.name());
+        let mut cfg = TrainConfig::new(model, dataset, &out);
+        cfg.seed = a.seed;
+        cfg.max_batches = a.max_batches;
+        // Same planner compute for both: ViNT `epochs`; Gaze2Nav two planner phases of half.
+        cfg.epochs = match model {
+            ModelKind::Vint => a.epochs,
+            ModelKind::Gaze2nav => a.epochs.div_ceil(2),
+        };
+        let resume = gazenav_train::RunDir::open(&out).is_ok_and(|r| TrainConfig { data: cfg.data.clone(), out: cfg.out.clone(), ..r.config } == cfg);
+        let t0 = std::time::Instant::now();
+        gazenav_train::train(&cfg, resume, &mut gazenav_train::trainer::Bar::default())?;
+        secs.push((model.name(), t0.elapsed().as_secs_f64()));
+        let modes: &[EvalMode] = match model {
+            ModelKind::Vint => &[EvalMode::Deployment],
+            ModelKind::Gaze2nav => &[EvalMode::Deployment, EvalMode::TeacherForced],
+        };
+        for &mode in modes {
+            rows.push(gazenav_train::evaluate(&out, dataset, mode)?);
+        }
+    }
+    let models: Vec<serde_json::Value> = rows
+        .iter()
+        .map(|r| {
+            serde_json::json!({
+                "name": r.model, "mode": r.mode, "ade": r.ade, "fde": r.fde, "frechet": r.frechet,
+                "cos_sim": r.cos_sim, "ade_by_scenario": r.ade_by_scenario, "gaze_mae_px": r.gaze_mae_px,
+                "saliency_f1": r.saliency_f1, "samples": r.samples,
+            })
+        })
+        .collect();
+    write_json(&a.out.join("results.json"), &serde_json::json!({ "models": models }))?;
+    let table = comparison_table(&rows);
+    println!("Table 2 (simulated GazeNav, held-out recordings)\n{table}");
+    let g = |mode: EvalMode| rows.iter().find(|r| r.model == "gaze2nav" && r.mode == mode).map(|r| r.ade);
+    let v = rows.iter().find(|r| r.model == "vint").map(|r| r.ade);
+    let mut s = format!("## Table 2 (simulated, tiny preset, held-out recordings)\n\n{table}\n");
+    if let (Some(gd), Some(v)) = (g(EvalMode::Deployment), v) {
+        s += &format!("Gaze2Nav (deployment) ADE {gd:.4} m vs ViNT {v:.4} m: {:+.1} %.\n", 100.0 * (gd - v) / v);
+    }
+    s += &format!("Training: {} (tiny preset, seed {}); runs in `runs/`, metrics in `results.json`.\n", secs.iter().map(|(n, t)| format!("{n} {t:.0} s")).collect::<Vec<_>>().join(", "), a.seed);
+    Ok(s)
+}
+
+/// A Markdown table of evaluation rows (Table 2 of the paper, plus the gaze columns).
+fn comparison_table(rows: &[gazenav_train::EvalResult]) -> String {
+    let f = |v: Option<f64>, d: usize| v.map_or("—".to_string(), |x| format!("{x:.d$}"));
+    let mut t = String::from("| model | mode | ADE m | FDE m | Fréchet m | cos | ADE follow / overtake / cross | gaze MAE px | saliency F1 |\n|---|---|---|---|---|---|---|---|---|\n");
+    for r in rows {
+        let by = |k: &str| f(r.ade_by_scenario.get(k).copied().flatten(), 4);
+        let mode = if r.model == "vint" { "—".to_string() } else { serde_json::to_value(r.mode).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default() };
+        t += &format!("| {} | {} | {:.4} | {:.4} | {:.4} | {:.4} | {} / {} / {} | {} | {} |\n", r.model, mode, r.ade, r.fde, r.frechet, r.cos_sim, by("following"), by("overtaking"), by("crossing"), f(r.gaze_mae_px, 1), f(r.saliency_f1, 3));
+    }
+    t
 }
 
 fn write_json(path: &Path, v: &serde_json::Value) -> anyhow::Result<()> {

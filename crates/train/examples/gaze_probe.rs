@@ -1,0 +1,115 @@
+//! Diagnostic: trains the Gaze Predictor alone (α = 0) on the training recordings of the run
+//! split (seed 0, 80/20 by recording) and compares its teacher-forced gaze MAE on the held-out
+//! recordings with the image-centre and previous-step references. Optional input ablation:
+//! `frames` (history heatmaps zeroed) or `history` (frames zeroed) — which input does the predictor
+//! learn from, and does it generalise to unseen recordings?
+//!
+//! `cargo run --release -p gazenav-train --example gaze_probe -- DATASET OUT EPOCHS LR [both|frames|history]`
+
+use burn::module::Module;
+use burn::tensor::Device;
+use gazenav_data::samples::split_by_recording;
+use gazenav_models::losses::LossParts;
+use gazenav_models::{GazePredictor, ModelPreset};
+use gazenav_train::batch::{build, Batch, Needs, Sources, Window};
+use gazenav_train::dataset::Data;
+use gazenav_train::tasks::{gaze_input, GazeTask};
+use gazenav_train::trainer::{fit, Bar, FitConfig, Task};
+use std::path::Path;
+
+/// Which inputs the predictor sees.
+#[derive(Clone, Copy, PartialEq)]
+enum Inputs {
+    Both,
+    Frames,
+    History,
+}
+
+/// The gaze task with one input zeroed.
+struct Ablated(GazeTask, Inputs);
+
+fn ablate(mut b: Batch, inputs: Inputs) -> Batch {
+    match inputs {
+        Inputs::Both => {}
+        Inputs::Frames => b.heatmaps = b.heatmaps.map(|h| h.zeros_like()),
+        Inputs::History => b.frames.images = b.frames.images.zeros_like(),
+    }
+    b
+}
+
+impl Task for Ablated {
+    type Model = GazePredictor;
+    fn needs(&self) -> Needs {
+        self.0.needs()
+    }
+    fn loss(&self, m: &GazePredictor, b: &Batch) -> LossParts {
+        self.0.loss(m, b)
+    }
+    fn batch(&self, data: &Data, w: &[Window], device: &Device) -> Batch {
+        ablate(self.0.batch(data, w, device), self.1)
+    }
+}
+
+fn main() -> anyhow::Result<()> {
+    let a: Vec<String> = std::env::args().collect();
+    anyhow::ensure!(a.len() >= 5, "usage: gaze_probe DATASET OUT EPOCHS LR [both|frames|history]");
+    let data_dir = Path::new(&a[1]);
+    let out = Path::new(&a[2]);
+    let epochs: usize = a[3].parse()?;
+    let lr: f64 = a[4].parse()?;
+    let inputs = match a.get(5).map(String::as_str) {
+        None | Some("both") => Inputs::Both,
+        Some("frames") => Inputs::Frames,
+        Some("history") => Inputs::History,
+        Some(o) => anyhow::bail!("unknown ablation {o:?} (both, frames, history)"),
+    };
+    let p = ModelPreset::tiny();
+    let ids: Vec<String> = gazenav_data::open_dataset(data_dir)?.iter().map(|r| r.meta.id.clone()).collect();
+    let (tr, te) = split_by_recording(&ids, 0.2, 0);
+    let d = gazenav_train::dataset::load(data_dir, p.input, p.past, p.future, 5, None)?;
+    let idx = d.index_of();
+    // Windows where the predictor runs and the recorded gaze exists. The trainer's windows carry
+    // a future; the gaze task ignores it.
+    let wins = |ids: &[String], future: Option<Vec<[f64; 2]>>| -> Vec<Window> {
+        let mut v = vec![];
+        for id in ids {
+            let r = idx[id];
+            for s in d.recs[r].gaze_windows(p.past) {
+                if d.recs[r].gaze_norm(s).is_some() {
+                    v.push(Window { rec: r, step: s, future: future.clone() });
+                }
+            }
+        }
+        v
+    };
+    let (trw, tew) = (wins(&tr, Some(vec![[0.0, 0.0]; p.future])), wins(&te, None));
+    let dev = Device::flex().autodiff();
+    dev.seed(1);
+    let m = GazePredictor::new(&p, &dev);
+    let fc = FitConfig { epochs, batch_size: 64, lr, weight_decay: 0.01, clip: 1.0, run_len: 8, seed: 0, max_batches: None };
+    let task = Ablated(GazeTask { alpha: 0.0, partner: None, future: p.future }, inputs);
+    let (m, st) = fit(&task, m, &d, &trw, &fc, 1, "gaze", &out.join("ckpt"), false, &dev, &mut Bar::default())?;
+    let m = m.valid();
+    let cpu = Device::flex();
+    let empty: &[f32] = &[];
+    let nm = |_: usize, _: usize| empty;
+    let rec = |r: usize, s: usize| d.recs[r].gaze_norm(s);
+    let (mut e_model, mut e_centre, mut e_prev, mut n) = (0.0, 0.0, 0.0, 0.0);
+    for c in tew.chunks(64) {
+        let b = ablate(build(&d, c, Needs { masks: false, heatmaps: true }, &Sources { gaze: &rec, mask: &nm }, 0, &cpu), inputs);
+        let v = m.forward(&gaze_input(&b)).gaze.into_data().convert::<f32>().try_to_vec::<f32>().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        for (w, g) in c.iter().zip(v.chunks(2)) {
+            let (cw, ch) = d.recs[w.rec].camera;
+            let t = rec(w.rec, w.step).expect("windows with gaze");
+            // L1 in camera pixels, as gazenav_train::metrics::gaze_mae.
+            let l1 = |q: [f64; 2]| (q[0] - t[0]).abs() * cw as f64 + (q[1] - t[1]).abs() * ch as f64;
+            e_model += l1([g[0] as f64, g[1] as f64]);
+            e_centre += l1([0.5, 0.5]);
+            e_prev += rec(w.rec, w.step - 1).map_or(l1([0.5, 0.5]), l1);
+            n += 1.0;
+        }
+    }
+    let last = st.history.last().map_or(f64::NAN, |l| l.task);
+    println!("inputs {:?}: final training loss {last:.4}; held-out {n} windows, MAE px: model {:.2}, centre {:.2}, previous step {:.2}", a.get(5).map_or("both", String::as_str), e_model / n, e_centre / n, e_prev / n);
+    Ok(())
+}
