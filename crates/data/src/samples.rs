@@ -105,6 +105,26 @@ pub fn split_by_recording(ids: &[String], test_fraction: f64, seed: u64) -> (Vec
     (train, test_sorted)
 }
 
+/// [`split_by_recording`] within each stratum (e.g. scenario): `recordings` are `(id, stratum)`
+/// pairs; each stratum is split on its own (seed `seed + its index` in sorted stratum order), so
+/// every stratum with two or more recordings has at least one in test — per-scenario metrics then
+/// exist for every scenario. Returns sorted (train, test).
+pub fn split_by_recording_stratified(recordings: &[(String, String)], test_fraction: f64, seed: u64) -> (Vec<String>, Vec<String>) {
+    let mut strata: std::collections::BTreeMap<&str, Vec<String>> = std::collections::BTreeMap::new();
+    for (id, stratum) in recordings {
+        strata.entry(stratum.as_str()).or_default().push(id.clone());
+    }
+    let (mut train, mut test) = (vec![], vec![]);
+    for (i, ids) in strata.values().enumerate() {
+        let (tr, te) = split_by_recording(ids, test_fraction, seed.wrapping_add(i as u64));
+        train.extend(tr);
+        test.extend(te);
+    }
+    train.sort();
+    test.sort();
+    (train, test)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -187,5 +207,20 @@ mod tests {
         assert_eq!(split_by_recording(&ids, 0.2, 1), (tr, te.clone()));
         let other = split_by_recording(&ids, 0.2, 2).1;
         assert_ne!(other, te, "a different seed should usually give a different split");
+    }
+
+    #[test]
+    fn stratified_split_holds_out_every_stratum() {
+        let recs: Vec<(String, String)> = (0..15).map(|i| (format!("r{i:02}"), ["following", "overtaking", "crossing"][i % 3].to_string())).collect();
+        for seed in 0..20 {
+            let (tr, te) = split_by_recording_stratified(&recs, 0.2, seed);
+            assert_eq!(tr.len() + te.len(), 15);
+            assert_eq!(te.len(), 3, "one of five per stratum");
+            assert!(tr.iter().all(|t| !te.contains(t)));
+            for s in ["following", "overtaking", "crossing"] {
+                assert_eq!(te.iter().filter(|id| recs.iter().any(|(i, st)| i == *id && st == s)).count(), 1, "seed {seed}: {s}");
+            }
+        }
+        assert_ne!(split_by_recording_stratified(&recs, 0.2, 0).1, split_by_recording_stratified(&recs, 0.2, 1).1);
     }
 }

@@ -1,5 +1,5 @@
 //! Diagnostic: trains the Gaze Predictor alone (α = 0) on the training recordings of the run
-//! split (seed 0, 80/20 by recording) and compares its teacher-forced gaze MAE on the held-out
+//! split (seed 0, 80/20 by recording within each scenario) and compares its teacher-forced gaze MAE on the held-out
 //! recordings with the image-centre and previous-step references. Optional input ablation:
 //! `frames` (history heatmaps zeroed) or `history` (frames zeroed) — which input does the predictor
 //! learn from, and does it generalise to unseen recordings?
@@ -8,7 +8,7 @@
 
 use burn::module::Module;
 use burn::tensor::Device;
-use gazenav_data::samples::split_by_recording;
+use gazenav_data::samples::split_by_recording_stratified;
 use gazenav_models::losses::LossParts;
 use gazenav_models::{GazePredictor, ModelPreset};
 use gazenav_train::batch::{build, Batch, Needs, Sources, Window};
@@ -32,7 +32,12 @@ fn ablate(mut b: Batch, inputs: Inputs) -> Batch {
     match inputs {
         Inputs::Both => {}
         Inputs::Frames => b.heatmaps = b.heatmaps.map(|h| h.zeros_like()),
-        Inputs::History => b.frames.images = b.frames.images.zeros_like(),
+        // Every image replaced by the batch's first frame: uninformative, but not constant — an
+        // all-zero input gives BatchNorm a zero variance and an infinite gradient.
+        Inputs::History => {
+            let [u, c, h, w] = b.frames.images.dims();
+            b.frames.images = b.frames.images.clone().slice([0..1, 0..c, 0..h, 0..w]).repeat_dim(0, u);
+        }
     }
     b
 }
@@ -64,8 +69,8 @@ fn main() -> anyhow::Result<()> {
         Some(o) => anyhow::bail!("unknown ablation {o:?} (both, frames, history)"),
     };
     let p = ModelPreset::tiny();
-    let ids: Vec<String> = gazenav_data::open_dataset(data_dir)?.iter().map(|r| r.meta.id.clone()).collect();
-    let (tr, te) = split_by_recording(&ids, 0.2, 0);
+    let recs: Vec<(String, String)> = gazenav_data::open_dataset(data_dir)?.iter().map(|r| (r.meta.id.clone(), r.meta.scenario.name().to_string())).collect();
+    let (tr, te) = split_by_recording_stratified(&recs, 0.2, 0);
     let d = gazenav_train::dataset::load(data_dir, p.input, p.past, p.future, 5, None)?;
     let idx = d.index_of();
     // Windows where the predictor runs and the recorded gaze exists. The trainer's windows carry
@@ -86,6 +91,51 @@ fn main() -> anyhow::Result<()> {
     let dev = Device::flex().autodiff();
     dev.seed(1);
     let m = GazePredictor::new(&p, &dev);
+    if std::env::var("GAZE_PROBE_GRADS").is_ok() {
+        // Gradient norm per sub-module on one training batch at initialisation: which branch does
+        // the global-norm clip (1.0) scale down, and how far below AdamW's ε = 1e-8 does it land?
+        let task = Ablated(GazeTask { alpha: 0.0, partner: None, future: p.future }, inputs);
+        let b = task.batch(&d, &trw[..64], &dev);
+        let parts = task.loss(&m, &b);
+        let g = burn::optim::GradientsParams::from_grads(parts.total.backward(), &m);
+        let big = f64::INFINITY;
+        let (g, total) = gazenav_train::clip_grad_norm(&m, g, big);
+        let (g, frames) = gazenav_train::clip_grad_norm(&m.frames, g, big);
+        let (g, heat) = gazenav_train::clip_grad_norm(&m.heatmaps, g, big);
+        let (g, vis) = gazenav_train::clip_grad_norm(&m.visual, g, big);
+        let (g, gz) = gazenav_train::clip_grad_norm(&m.gaze, g, big);
+        let (_, head) = gazenav_train::clip_grad_norm(&m.head, g, big);
+        println!("grad L2 norms at init: total {total:.3e}; frames {frames:.3e}, heatmap cnn {heat:.3e}, visual encoder {vis:.3e}, gaze encoder {gz:.3e}, head {head:.3e}");
+        return Ok(());
+    }
+    if let Ok(ck) = std::env::var("GAZE_PROBE_LOAD") {
+        // Evaluate a saved checkpoint on the training and held-out windows of the *unstratified*
+        // seed-0 split it was trained on, with the recorded and with an empty gaze history.
+        let (tr0, _) = gazenav_data::samples::split_by_recording(&recs.iter().map(|r| r.0.clone()).collect::<Vec<_>>(), 0.2, 0);
+        let cpu = Device::flex();
+        let m = gazenav_train::trainer::load_model(GazePredictor::new(&p, &cpu), Path::new(&ck))?;
+        let all = wins(&recs.iter().map(|r| r.0.clone()).collect::<Vec<_>>(), None);
+        let empty: &[f32] = &[];
+        let nm = |_: usize, _: usize| empty;
+        let rec = |r: usize, s: usize| d.recs[r].gaze_norm(s);
+        let none = |_: usize, _: usize| None;
+        for (hist, src) in [("recorded", &rec as &dyn Fn(usize, usize) -> Option<[f64; 2]>), ("empty", &none)] {
+            let mut acc = [(0.0, 0.0); 2];
+            for c in all.chunks(64) {
+                let b = build(&d, c, Needs { masks: false, heatmaps: true }, &Sources { gaze: src, mask: &nm }, 0, &cpu);
+                let v = m.forward(&gaze_input(&b)).gaze.into_data().convert::<f32>().try_to_vec::<f32>().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+                for (w, g) in c.iter().zip(v.chunks(2)) {
+                    let (cw, ch) = d.recs[w.rec].camera;
+                    let t = rec(w.rec, w.step).expect("windows with gaze");
+                    let k = usize::from(!tr0.contains(&d.recs[w.rec].id));
+                    acc[k].0 += (g[0] as f64 - t[0]).abs() * cw as f64 + (g[1] as f64 - t[1]).abs() * ch as f64;
+                    acc[k].1 += 1.0;
+                }
+            }
+            println!("history {hist}: MAE px training recordings {:.2}, held-out {:.2}", acc[0].0 / acc[0].1, acc[1].0 / acc[1].1);
+        }
+        return Ok(());
+    }
     let fc = FitConfig { epochs, batch_size: 64, lr, weight_decay: 0.01, clip: 1.0, run_len: 8, seed: 0, max_batches: None };
     let task = Ablated(GazeTask { alpha: 0.0, partner: None, future: p.future }, inputs);
     let (m, st) = fit(&task, m, &d, &trw, &fc, 1, "gaze", &out.join("ckpt"), false, &dev, &mut Bar::default())?;

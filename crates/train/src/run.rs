@@ -26,7 +26,7 @@ use crate::trainer::{fit, load_model, save_model_atomic, write_atomic, EpochLog,
 use anyhow::Context;
 use burn::module::Module;
 use burn::tensor::Device;
-use gazenav_data::samples::split_by_recording;
+use gazenav_data::samples::split_by_recording_stratified;
 use gazenav_models::{DeviceChoice, GazePredictor, ModelPreset, MotionPlanner, Vint};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -206,8 +206,9 @@ pub fn train(cfg: &TrainConfig, resume: bool, progress: &mut dyn Progress) -> an
     }
     std::fs::create_dir_all(out.join("model")).with_context(|| format!("creating {}", out.display()))?;
     write_atomic(&cfg_path, &serde_json::to_vec_pretty(cfg)?)?;
-    let ids: Vec<String> = gazenav_data::open_dataset(&cfg.data)?.iter().map(|r| r.meta.id.clone()).collect();
-    let (tr, te) = split_by_recording(&ids, cfg.test_fraction, cfg.seed);
+    // Split by recording within each scenario, so the held-out set has every scenario.
+    let recs: Vec<(String, String)> = gazenav_data::open_dataset(&cfg.data)?.iter().map(|r| (r.meta.id.clone(), r.meta.scenario.name().to_string())).collect();
+    let (tr, te) = split_by_recording_stratified(&recs, cfg.test_fraction, cfg.seed);
     write_atomic(&out.join("split.json"), &serde_json::to_vec_pretty(&Split { train: tr.clone(), test: te })?)?;
     eprintln!("loading {} training recordings from {}", tr.len(), cfg.data.display());
     let data = load(&cfg.data, p.input, p.past, p.future, cfg.tau, Some(&tr))?;

@@ -296,7 +296,11 @@ pub fn fit<T: Task>(
             let (l, tk, kl) = (scalar(&parts.total), scalar(&parts.task), parts.kl.as_ref().map_or(0.0, scalar));
             anyhow::ensure!(l.is_finite(), "{label}: loss is {l} at epoch {epoch}, batch {n}");
             let grads = GradientsParams::from_grads(parts.total.backward(), &model);
-            let (grads, _) = clip_grad_norm(&model, grads, cfg.clip);
+            let (grads, norm) = clip_grad_norm(&model, grads, cfg.clip);
+            // A finite loss can still have an infinite gradient (e.g. BatchNorm over a constant
+            // input); clipping would then scale every gradient to zero and training would stall
+            // silently.
+            anyhow::ensure!(norm.is_finite(), "{label}: gradient norm is {norm} at epoch {epoch}, batch {n} (loss {l})");
             model = optim.step(sched.lr_at(st.step), model, grads);
             st.step += 1;
             sl += l;
