@@ -147,7 +147,7 @@ fn train_and_compare(a: &DemoArgs, dataset: &Path) -> anyhow::Result<String> {
             ModelKind::Vint => a.epochs,
             ModelKind::Gaze2nav => a.epochs.div_ceil(2),
         };
-        let resume = gazenav_train::RunDir::open(&out).is_ok_and(|r| TrainConfig { data: cfg.data.clone(), out: cfg.out.clone(), ..r.config } == cfg);
+        let resume = gazenav_train::RunDir::open(&out).is_ok_and(|r| cfg.same_training(&r.config));
         let t0 = std::time::Instant::now();
         gazenav_train::train(&cfg, resume, &mut gazenav_train::trainer::Bar::default())?;
         secs.push((model.name(), t0.elapsed().as_secs_f64()));

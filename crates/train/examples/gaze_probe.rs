@@ -13,6 +13,7 @@ use gazenav_models::losses::LossParts;
 use gazenav_models::{GazePredictor, ModelPreset};
 use gazenav_train::batch::{build, Batch, Needs, Sources, Window};
 use gazenav_train::dataset::Data;
+use gazenav_train::metrics::gaze_mae;
 use gazenav_train::tasks::{gaze_input, GazeTask};
 use gazenav_train::trainer::{fit, Bar, FitConfig, Task};
 use std::path::Path;
@@ -111,28 +112,16 @@ fn main() -> anyhow::Result<()> {
     if let Ok(ck) = std::env::var("GAZE_PROBE_LOAD") {
         // Evaluate a saved checkpoint on the training and held-out windows of the *unstratified*
         // seed-0 split it was trained on, with the recorded and with an empty gaze history.
-        let (tr0, _) = gazenav_data::samples::split_by_recording(&recs.iter().map(|r| r.0.clone()).collect::<Vec<_>>(), 0.2, 0);
+        let ids: Vec<String> = recs.iter().map(|r| r.0.clone()).collect();
+        let (tr0, te0) = gazenav_data::samples::split_by_recording(&ids, 0.2, 0);
         let cpu = Device::flex();
         let m = gazenav_train::trainer::load_model(GazePredictor::new(&p, &cpu), Path::new(&ck))?;
-        let all = wins(&recs.iter().map(|r| r.0.clone()).collect::<Vec<_>>(), None);
-        let empty: &[f32] = &[];
-        let nm = |_: usize, _: usize| empty;
+        let (trw0, tew0) = (wins(&tr0, None), wins(&te0, None));
         let rec = |r: usize, s: usize| d.recs[r].gaze_norm(s);
         let none = |_: usize, _: usize| None;
         for (hist, src) in [("recorded", &rec as &dyn Fn(usize, usize) -> Option<[f64; 2]>), ("empty", &none)] {
-            let mut acc = [(0.0, 0.0); 2];
-            for c in all.chunks(64) {
-                let b = build(&d, c, Needs { masks: false, heatmaps: true }, &Sources { gaze: src, mask: &nm }, 0, &cpu);
-                let v = m.forward(&gaze_input(&b)).gaze.into_data().convert::<f32>().try_to_vec::<f32>().map_err(|e| anyhow::anyhow!("{e:?}"))?;
-                for (w, g) in c.iter().zip(v.chunks(2)) {
-                    let (cw, ch) = d.recs[w.rec].camera;
-                    let t = rec(w.rec, w.step).expect("windows with gaze");
-                    let k = usize::from(!tr0.contains(&d.recs[w.rec].id));
-                    acc[k].0 += (g[0] as f64 - t[0]).abs() * cw as f64 + (g[1] as f64 - t[1]).abs() * ch as f64;
-                    acc[k].1 += 1.0;
-                }
-            }
-            println!("history {hist}: MAE px training recordings {:.2}, held-out {:.2}", acc[0].0 / acc[0].1, acc[1].0 / acc[1].1);
+            let mae = |w: &[Window]| -> anyhow::Result<f64> { Ok(mae_px(&d, w, &predict(&d, &m, w, src, Inputs::Both, &cpu)?)) };
+            println!("history {hist}: MAE px training recordings {:.2}, held-out {:.2}", mae(&trw0)?, mae(&tew0)?);
         }
         return Ok(());
     }
@@ -140,26 +129,44 @@ fn main() -> anyhow::Result<()> {
     let task = Ablated(GazeTask { alpha: 0.0, partner: None, future: p.future }, inputs);
     let (m, st) = fit(&task, m, &d, &trw, &fc, 1, "gaze", &out.join("ckpt"), false, &dev, &mut Bar::default())?;
     let m = m.valid();
-    let cpu = Device::flex();
-    let empty: &[f32] = &[];
-    let nm = |_: usize, _: usize| empty;
     let rec = |r: usize, s: usize| d.recs[r].gaze_norm(s);
-    let (mut e_model, mut e_centre, mut e_prev, mut n) = (0.0, 0.0, 0.0, 0.0);
-    for c in tew.chunks(64) {
-        let b = ablate(build(&d, c, Needs { masks: false, heatmaps: true }, &Sources { gaze: &rec, mask: &nm }, 0, &cpu), inputs);
-        let v = m.forward(&gaze_input(&b)).gaze.into_data().convert::<f32>().try_to_vec::<f32>().map_err(|e| anyhow::anyhow!("{e:?}"))?;
-        for (w, g) in c.iter().zip(v.chunks(2)) {
-            let (cw, ch) = d.recs[w.rec].camera;
-            let t = rec(w.rec, w.step).expect("windows with gaze");
-            // L1 in camera pixels, as gazenav_train::metrics::gaze_mae.
-            let l1 = |q: [f64; 2]| (q[0] - t[0]).abs() * cw as f64 + (q[1] - t[1]).abs() * ch as f64;
-            e_model += l1([g[0] as f64, g[1] as f64]);
-            e_centre += l1([0.5, 0.5]);
-            e_prev += rec(w.rec, w.step - 1).map_or(l1([0.5, 0.5]), l1);
-            n += 1.0;
-        }
-    }
+    let model = predict(&d, &m, &tew, &rec, inputs, &Device::flex())?;
+    let centre = vec![[0.5, 0.5]; tew.len()];
+    let previous: Vec<[f64; 2]> = tew.iter().map(|w| rec(w.rec, w.step - 1).unwrap_or([0.5, 0.5])).collect();
     let last = st.history.last().map_or(f64::NAN, |l| l.task);
-    println!("inputs {:?}: final training loss {last:.4}; held-out {n} windows, MAE px: model {:.2}, centre {:.2}, previous step {:.2}", a.get(5).map_or("both", String::as_str), e_model / n, e_centre / n, e_prev / n);
+    println!(
+        "inputs {:?}: final training loss {last:.4}; held-out {} windows, MAE px: model {:.2}, centre {:.2}, previous step {:.2}",
+        a.get(5).map_or("both", String::as_str),
+        tew.len(),
+        mae_px(&d, &tew, &model),
+        mae_px(&d, &tew, &centre),
+        mae_px(&d, &tew, &previous)
+    );
     Ok(())
+}
+
+/// ĝ for every window, with the gaze history from `history` and the ablation applied.
+fn predict(d: &Data, m: &GazePredictor, wins: &[Window], history: &dyn Fn(usize, usize) -> Option<[f64; 2]>, inputs: Inputs, dev: &Device) -> anyhow::Result<Vec<[f64; 2]>> {
+    let empty: &[f32] = &[];
+    let no_mask = |_: usize, _: usize| empty;
+    let mut out = Vec::with_capacity(wins.len());
+    for c in wins.chunks(64) {
+        let b = ablate(build(d, c, Needs { masks: false, heatmaps: true }, &Sources { gaze: history, mask: &no_mask }, 0, dev), inputs);
+        let v = m.forward(&gaze_input(&b)).gaze.into_data().convert::<f32>().try_to_vec::<f32>().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        out.extend(v.chunks(2).map(|g| [g[0] as f64, g[1] as f64]));
+    }
+    Ok(out)
+}
+
+/// Mean gaze MAE (L1, camera pixels of each window's recording) of `pred` against the recorded gaze.
+fn mae_px(d: &Data, wins: &[Window], pred: &[[f64; 2]]) -> f64 {
+    let sum: f64 = wins
+        .iter()
+        .zip(pred)
+        .map(|(w, &g)| {
+            let r = &d.recs[w.rec];
+            gaze_mae(&[g], &[r.gaze_norm(w.step).expect("windows with gaze")], r.camera.0 as f64, r.camera.1 as f64).px
+        })
+        .sum();
+    sum / wins.len() as f64
 }

@@ -18,6 +18,11 @@ const STD: [f32; 3] = [0.229, 0.224, 0.225];
 /// Gaze2Nav's heatmap σ: 10 px at Neon's 1600×1200 scene camera.
 pub const SIGMA_PX_AT_1600: f64 = 10.0;
 
+/// Heatmap σ at a model input `[H, W]`: [`SIGMA_PX_AT_1600`] scaled by the width.
+pub fn heatmap_sigma(input: [usize; 2]) -> f64 {
+    SIGMA_PX_AT_1600 * input[1] as f64 / 1600.0
+}
+
 /// One recording, in memory.
 #[derive(Debug, Clone)]
 pub struct RecData {
@@ -73,7 +78,7 @@ impl Data {
 
     /// Heatmap σ at the model input (10 px at 1600 px width, scaled).
     pub fn sigma(&self) -> f64 {
-        SIGMA_PX_AT_1600 * self.input[1] as f64 / 1600.0
+        heatmap_sigma(self.input)
     }
 }
 
@@ -141,8 +146,9 @@ pub fn match_saliency(rec: &RecData, gaze: &[Option<[f64; 2]>], input: [usize; 2
     Ok((masks, ids))
 }
 
-/// Nearest-neighbour resize of a binary mask to `[H, W]`.
-fn resize_mask(mask: &[bool], w: usize, h: usize, input: [usize; 2]) -> Vec<f32> {
+/// Nearest-neighbour resize of a binary mask to `[H, W]` (training masks and the deployed
+/// pipeline's alike).
+pub(crate) fn resize_mask(mask: &[bool], w: usize, h: usize, input: [usize; 2]) -> Vec<f32> {
     let [oh, ow] = input;
     let mut out = vec![0f32; oh * ow];
     if !mask.iter().any(|&b| b) {

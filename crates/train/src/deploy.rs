@@ -28,7 +28,7 @@
 //! predictor runs where frames t−T … t exist); Semantic Saliency Matching still runs with no
 //! gaze, so the masks of those steps exist when the planner needs them.
 
-use crate::dataset::{heatmap, SIGMA_PX_AT_1600};
+use crate::dataset::{heatmap, heatmap_sigma, resize_mask};
 use crate::saliency::SaliencyMatcher;
 use burn::module::Module;
 use burn::tensor::activation::sigmoid;
@@ -105,24 +105,6 @@ pub struct Pipeline {
     past_gaze: VecDeque<Option<[f64; 2]>>,
 }
 
-/// Nearest-neighbour resize of a binary mask to the model input (the rule `dataset` uses for
-/// the training masks).
-fn resize_mask(mask: &[bool], w: usize, h: usize, input: [usize; 2]) -> Vec<f32> {
-    let [oh, ow] = input;
-    let mut out = vec![0f32; oh * ow];
-    if !mask.iter().any(|&b| b) {
-        return out;
-    }
-    for y in 0..oh {
-        let sy = ((y as f64 + 0.5) * h as f64 / oh as f64) as usize;
-        for x in 0..ow {
-            let sx = ((x as f64 + 0.5) * w as f64 / ow as f64) as usize;
-            out[y * ow + x] = mask[sy.min(h - 1) * w + sx.min(w - 1)] as u8 as f32;
-        }
-    }
-    out
-}
-
 fn host(t: Tensor<2>) -> Vec<f32> {
     t.into_data().convert::<f32>().try_to_vec::<f32>().expect("f32 tensor")
 }
@@ -142,7 +124,7 @@ impl Pipeline {
             input: p.input,
             past: p.past,
             future: p.future,
-            sigma: SIGMA_PX_AT_1600 * p.input[1] as f64 / 1600.0,
+            sigma: heatmap_sigma(p.input),
             camera,
             t: 0,
             tokens: VecDeque::new(),

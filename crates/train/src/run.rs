@@ -120,8 +120,9 @@ impl TrainConfig {
         FitConfig { epochs: self.epochs, batch_size: self.batch_size, lr: self.lr, weight_decay: 0.01, clip: 1.0, run_len: self.run_len, seed: self.seed, max_batches: self.max_batches }
     }
 
-    /// Whether `other` (a saved config) describes the same training (for `--resume`).
-    fn same_training(&self, other: &TrainConfig) -> bool {
+    /// Whether `other` (a saved config) describes the same training (for `--resume`): equal but
+    /// for the data and run paths and the device.
+    pub fn same_training(&self, other: &TrainConfig) -> bool {
         let strip = |c: &TrainConfig| TrainConfig { data: PathBuf::new(), out: PathBuf::new(), device: String::new(), ..c.clone() };
         strip(self) == strip(other)
     }
