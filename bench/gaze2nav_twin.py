@@ -198,6 +198,29 @@ def token(d):
     return nn.Parameter(torch.randn(1, 1, d) * 0.02)
 
 
+def history_features(hm, grid):
+    """Per-patch gaze-history features [B, h·w, 3T], as gazenav_models::gaze_predictor::history_features."""
+    b, t, h, w = hm.shape
+    gh, gw = grid
+    p = hm / hm.sum((2, 3), keepdim=True).clamp_min(1e-12)
+
+    def cell(n, g):
+        u = (torch.arange(n, dtype=torch.float64) + 0.5) / n * g
+        c = u.floor().clamp(max=g - 1)
+        return c.long(), (u - c - 0.5).float()
+
+    cy, oy = cell(h, gh)
+    cx, ox = cell(w, gw)
+    ay = F.one_hot(cy, gh).T.float()  # [gh, H]
+    ax = F.one_hot(cx, gw).float()  # [W, gw]
+
+    def pool(x):
+        return ay @ x @ ax
+
+    m, mx, my = pool(p), pool(p * ox), pool(p * oy[:, None])
+    return torch.stack([m, mx, my], 2).reshape(b, t * 3, gh * gw).transpose(1, 2)
+
+
 class GazePredictor(nn.Module):
     def __init__(self, p):
         super().__init__()
@@ -205,22 +228,32 @@ class GazePredictor(nn.Module):
         self.frames, self.heatmaps = FrameTokenizer(p, 3), GazeCnn(p)
         self.readout_visual, self.readout_gaze = token(p.d), token(p.d)
         self.visual, self.gaze = Encoder(p), Encoder(p)
-        self.head = Mlp([2 * p.d, p.d, 2])
+        self.head = Mlp([3 * p.d + 3 * PAST, p.d, 3])
         self.register_buffer("pos_v", sinusoidal(PAST + 1 + p.patches, p.d), persistent=False)
         self.register_buffer("pos_g", sinusoidal(PAST, p.d), persistent=False)
+        gh, gw = p.grid
+        c = [[(col + 0.5) / gw, (row + 0.5) / gh] for row in range(gh) for col in range(gw)]
+        self.register_buffer("centres", torch.tensor(c), persistent=False)
+        self.register_buffer("size", torch.tensor([1.0 / gw, 1.0 / gh]), persistent=False)
 
-    def from_tokens(self, glob, patches, gaze_tokens):
+    def from_tokens(self, glob, patches, gaze_tokens, history):
         b, steps, d = glob.shape
+        n = patches.shape[1]
         vis = torch.cat([glob, patches], 1) + self.pos_v
         vo, w = self.visual(torch.cat([self.readout_visual.expand(b, 1, d), vis], 1))
-        att = attention_map(w, 0, 1 + steps, patches.shape[1])
+        att = attention_map(w, 0, 1 + steps, n)
         g = gaze_tokens + self.pos_g
         go, _ = self.gaze(torch.cat([self.readout_gaze.expand(b, 1, d), g], 1))
-        return torch.sigmoid(self.head(torch.cat([vo[:, 0], go[:, 0]], 1))), att
+        hp = vo[:, 1 + steps:1 + steps + n]
+        x = torch.cat([hp, vo[:, :1].expand(b, n, d), go[:, :1].expand(b, n, d), history], 2)
+        out = self.head(x.reshape(b * n, -1)).reshape(b, n, 3)
+        score = torch.softmax(out[..., 0], 1)
+        points = self.centres + 0.5 * torch.tanh(out[..., 1:]) * self.size
+        return (points * score[..., None]).sum(1), att
 
     def forward(self, fb, heatmaps):
         g, pt = self.frames(*fb)
-        return self.from_tokens(g, pt, self.heatmaps(heatmaps))
+        return self.from_tokens(g, pt, self.heatmaps(heatmaps), history_features(heatmaps, self.p.grid))
 
 
 class MotionPlanner(nn.Module):
@@ -423,9 +456,13 @@ class Pipeline:
         self.raw = deque(maxlen=PAST + 1)
         self.empty_mask = None
         with torch.no_grad():
-            e = self.gp.heatmaps(torch.zeros(1, 1, *INPUT))
+            e = self.gaze_token(None)
         self.gaze_tok = deque([e] * PAST, maxlen=PAST)
         self.past_gaze = deque([None] * PAST, maxlen=PAST)
+
+    def gaze_token(self, g):
+        hm = torch.from_numpy(heatmap(g))[None, None]
+        return self.gp.heatmaps(hm), history_features(hm, self.gp.p.grid)
 
     @staticmethod
     def one(tok, img):
@@ -441,7 +478,7 @@ class Pipeline:
         gaze = None
         if full:
             glob = torch.cat([s[0] for s in list(self.tok)[-PAST:]] + [gf], 1)
-            g, _ = self.gp.from_tokens(glob, gpt, torch.cat(list(self.gaze_tok), 1))
+            g, _ = self.gp.from_tokens(glob, gpt, torch.cat([t[0] for t in self.gaze_tok], 1), torch.cat([t[1] for t in self.gaze_tok], 2))
             gaze = g[0].tolist()
         ids, mask = self.matcher.step(self.t, instances, gaze)
         pf, ppt = self.one(self.mp.frames, frame)
@@ -457,7 +494,7 @@ class Pipeline:
             fg = torch.cat([s[1] for s in self.tok], 1)
             mg = torch.cat([s[2] for s in self.tok], 1)
             wp = self.mp.from_tokens(fg, ppt, mg, mpt)[0][0].tolist()
-        self.gaze_tok.append(self.gp.heatmaps(torch.from_numpy(heatmap(gaze))[None, None]))
+        self.gaze_tok.append(self.gaze_token(gaze))
         self.t += 1
         return gaze, ids, wp
 

@@ -53,6 +53,9 @@ pub struct TrainArgs {
     /// Cap on batches per epoch (quick runs).
     #[arg(long)]
     pub max_batches: Option<usize>,
+    /// Peak learning rate (default: 1e-3 for `tiny`, the paper's 1e-4 for `paper`).
+    #[arg(long)]
+    pub lr: Option<f64>,
     /// Continue from the run's latest checkpoint.
     #[arg(long)]
     pub resume: bool,
@@ -95,6 +98,7 @@ pub fn train(a: TrainArgs) -> anyhow::Result<()> {
     cfg.beta = a.beta;
     cfg.batch_size = a.batch_size;
     cfg.max_batches = a.max_batches;
+    cfg.lr = a.lr.unwrap_or_else(|| gazenav_train::run::preset_lr(&cfg.preset));
     cfg.device = a.device;
     let run = gazenav_train::train(&cfg, a.resume, &mut Bar::default())?;
     eprintln!("trained {} into {}", model.name(), run.path.display());

@@ -7,14 +7,26 @@
 //! - Past gaze heatmaps t−T … t−1 (σ = 10 px at 1600×1200, scaled to the input; an empty map
 //!   where gaze is missing) → [`GazeCnn`] → one token each; a second readout; the **gaze**
 //!   Transformer encoder (one encoder per modality, as the paper).
-//! - MLP on the two readouts → sigmoid → `ĝ_t ∈ [0, 1]²` (x right, y down, as image coordinates
-//!   divided by the frame size).
+//! - **Head (ours: integral regression over the patch grid).** The paper's MLP maps the readouts
+//!   to ĝ directly. Here the MLP runs once per patch `i` of the current frame's `h×w` grid, on
+//!   `[visual patch token hᵢ ; visual readout ; gaze readout ; history features of patch i]`, and
+//!   gives a score `sᵢ` and an offset `oᵢ`; `ĝ_t = Σᵢ softmax(s)ᵢ · (cᵢ + ½ tanh(oᵢ) ⊙ size)` with
+//!   `cᵢ` the patch's centre and `size` a patch's extent (x right, y down, normalised to `[0, 1]`).
+//!   Why: with the paper's global regression head the tiny predictor ignored its gaze history and
+//!   memorised the training recordings from the frames (docs/train.md, "Why the Gaze Predictor
+//!   does not use its history"); scoring patches is translation-equivariant (Sun et al., 2018,
+//!   *Integral Human Pose Regression*), so "look at the pedestrian here" transfers across scenes.
+//! - **History features per patch** ([`history_features`], ours, CoordConv-like): for each past
+//!   heatmap j, its share of mass in patch i and that mass times the centroid's offset from the
+//!   patch centre (in patch units) — `3T` numbers aligned with the patch they describe, so "look
+//!   where you looked" is a linear function of the head's input rather than something the
+//!   Transformer has to discover from a flattened single-pixel spot.
 
 use crate::attention::{attention_map, Encoder};
 use crate::preset::ModelPreset;
 use crate::tokens::{sinusoidal, FrameBatch, FrameTokenizer, GazeCnn, Mlp};
 use burn::module::{Module, Param};
-use burn::tensor::activation::sigmoid;
+use burn::tensor::activation::{softmax, tanh};
 use burn::tensor::{Device, Distribution, Tensor};
 use std::ops::Range;
 
@@ -51,8 +63,63 @@ pub struct GazePredictor {
     pub visual: Encoder,
     /// Transformer over the gaze-history tokens.
     pub gaze: Encoder,
-    /// MLP `2d → d → 2`.
+    /// Per-patch MLP `3d + 3T → d → 3` (score, x offset, y offset).
     pub head: Mlp,
+    /// Patch grid `[h, w]` of the current frame.
+    pub grid: [usize; 2],
+}
+
+/// Per-patch gaze-history features `[B, h·w, 3T]` from heatmaps `[B, T, H, W]` on a `grid`
+/// `[h, w]` of equal cells (row-major, as the patch tokens): for step j (oldest first) the triple
+/// `(mᵢⱼ, mᵢⱼ·dxᵢⱼ, mᵢⱼ·dyᵢⱼ)` — `mᵢⱼ` the share of heatmap j's mass in cell i, `dx, dy` its
+/// centroid's offset from the cell centre in cell widths/heights. An empty heatmap gives zeros.
+/// The products (not the offsets themselves) keep the features linear in the heatmap, with no
+/// division by a near-empty cell's mass.
+pub fn history_features(heatmaps: Tensor<4>, grid: [usize; 2]) -> Tensor<3> {
+    let [b, t, h, w] = heatmaps.dims();
+    let [gh, gw] = grid;
+    let dev = heatmaps.device();
+    let total = heatmaps.clone().sum_dim(3).sum_dim(2).clamp_min(1e-12); // [B, T, 1, 1]
+    let p = heatmaps / total; // each map sums to 1 (or stays 0)
+    // Cell index of each pixel row/column and its position relative to its cell centre (in cells).
+    let cell = |n: usize, g: usize| -> (Vec<usize>, Vec<f32>) {
+        (0..n)
+            .map(|i| {
+                let u = (i as f64 + 0.5) / n as f64 * g as f64; // position in cells
+                let c = (u.floor() as usize).min(g - 1);
+                (c, (u - c as f64 - 0.5) as f32)
+            })
+            .unzip()
+    };
+    let (cy, oy) = cell(h, gh);
+    let (cx, ox) = cell(w, gw);
+    // One-hot pixel → cell assignment matrices: A_y `[gh, H]`, A_x `[W, gw]`.
+    let mut ay = vec![0f32; gh * h];
+    for (i, &c) in cy.iter().enumerate() {
+        ay[c * h + i] = 1.0;
+    }
+    let mut ax = vec![0f32; w * gw];
+    for (j, &c) in cx.iter().enumerate() {
+        ax[j * gw + c] = 1.0;
+    }
+    let ay = Tensor::<1>::from_floats(ay.as_slice(), &dev).reshape([1, 1, gh, h]);
+    let ax = Tensor::<1>::from_floats(ax.as_slice(), &dev).reshape([1, 1, w, gw]);
+    let offx = Tensor::<1>::from_floats(ox.as_slice(), &dev).reshape([1, 1, 1, w]);
+    let offy = Tensor::<1>::from_floats(oy.as_slice(), &dev).reshape([1, 1, h, 1]);
+    // Pool a per-pixel quantity `[B, T, H, W]` into cells `[B, T, gh, gw]`.
+    let pool = |x: Tensor<4>| ay.clone().matmul(x).matmul(ax.clone());
+    let m = pool(p.clone());
+    let mx = pool(p.clone() * offx);
+    let my = pool(p * offy);
+    // [B, T, 3, gh, gw] → [B, gh·gw, T·3]
+    Tensor::stack::<5>(vec![m, mx, my], 2).reshape([b, t * 3, gh * gw]).swap_dims(1, 2)
+}
+
+/// Normalised centres `[h·w, 2]` (x, y) of a `grid`'s cells, row-major.
+fn cell_centres(grid: [usize; 2], device: &Device) -> Tensor<2> {
+    let [gh, gw] = grid;
+    let v: Vec<f32> = (0..gh).flat_map(|r| (0..gw).flat_map(move |c| [(c as f32 + 0.5) / gw as f32, (r as f32 + 0.5) / gh as f32])).collect();
+    Tensor::<1>::from_floats(v.as_slice(), device).reshape([gh * gw, 2])
 }
 
 /// Query index of the readout and key range of the current frame's patches in a sequence laid
@@ -77,29 +144,91 @@ impl GazePredictor {
             readout_gaze: learned_token(d, device),
             visual: p.transformer.init(device),
             gaze: p.transformer.init(device),
-            head: Mlp::new(&[2 * d, d, 2], device),
+            head: Mlp::new(&[3 * d + 3 * p.past, d, 3], device),
+            grid: p.grid(),
         }
     }
 
     /// `ĝ_t` and `A_gaze` for a batch.
     pub fn forward(&self, x: &GazeInput) -> GazeOutput {
         let t = self.frames.tokens(&x.frames);
-        let [b, steps, d] = t.global.dims();
-        let n = t.patches.dims()[1];
-        let dev = t.global.device();
-        let vis = Tensor::cat(vec![t.global, t.patches], 1) + sinusoidal(steps + n, d, &dev).unsqueeze::<3>();
+        let gaze_tokens = self.heatmaps.forward(x.heatmaps.clone());
+        let history = history_features(x.heatmaps.clone(), self.grid);
+        self.from_tokens(t.global, t.patches, gaze_tokens, history)
+    }
+
+    /// The forward pass after the encoders: frame global tokens `[B, T+1, d]`, the current
+    /// frame's patch tokens `[B, h·w, d]`, gaze-history tokens `[B, T, d]` ([`GazeCnn`]) and
+    /// [`history_features`] `[B, h·w, 3T]` (the deployed pipeline caches all four per frame).
+    pub fn from_tokens(&self, global: Tensor<3>, patches: Tensor<3>, gaze_tokens: Tensor<3>, history: Tensor<3>) -> GazeOutput {
+        let [b, steps, d] = global.dims();
+        let n = patches.dims()[1];
+        let dev = global.device();
+        let vis = Tensor::cat(vec![global, patches], 1) + sinusoidal(steps + n, d, &dev).unsqueeze::<3>();
         let vis = Tensor::cat(vec![self.readout_visual.val().expand([b, 1, d]), vis], 1);
         let vo = self.visual.forward(vis);
-        let (r, patches) = readout_and_patches(steps, n);
-        let attention = attention_map(vo.attention, r, patches);
-        let g = self.heatmaps.forward(x.heatmaps.clone());
-        let tg = g.dims()[1];
-        let g = g + sinusoidal(tg, d, &dev).unsqueeze::<3>();
+        let (r, patch_range) = readout_and_patches(steps, n);
+        let attention = attention_map(vo.attention, r, patch_range.clone());
+        let tg = gaze_tokens.dims()[1];
+        let g = gaze_tokens + sinusoidal(tg, d, &dev).unsqueeze::<3>();
         let g = Tensor::cat(vec![self.readout_gaze.val().expand([b, 1, d]), g], 1);
         let go = self.gaze.forward(g);
-        let rv = vo.hidden.slice([0..b, 0..1, 0..d]).reshape([b, d]);
-        let rg = go.hidden.slice([0..b, 0..1, 0..d]).reshape([b, d]);
-        let gaze = sigmoid(self.head.forward(Tensor::cat(vec![rv, rg], 1)));
+        let rv = vo.hidden.clone().slice([0..b, r..r + 1, 0..d]).expand([b, n, d]);
+        let rg = go.hidden.slice([0..b, 0..1, 0..d]).expand([b, n, d]);
+        let hp = vo.hidden.slice([0..b, patch_range, 0..d]);
+        let f = history.dims()[2];
+        let input = Tensor::cat(vec![hp, rv, rg, history], 2).reshape([b * n, 3 * d + f]);
+        let out = self.head.forward(input).reshape([b, n, 3]);
+        let score = softmax(out.clone().slice([0..b, 0..n, 0..1]).reshape([b, n]), 1); // [B, n]
+        let [gh, gw] = self.grid;
+        let size = Tensor::<1>::from_floats([1.0 / gw as f32, 1.0 / gh as f32], &dev).reshape([1, 1, 2]);
+        let offset = tanh(out.slice([0..b, 0..n, 1..3])) * size * 0.5;
+        let points = offset + cell_centres(self.grid, &dev).unsqueeze::<3>(); // [B, n, 2]
+        let gaze = (points * score.unsqueeze_dim::<3>(2)).sum_dim(1).reshape([b, 2]);
         GazeOutput { gaze, attention }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dev() -> Device {
+        crate::device::DeviceChoice::Flex.device().unwrap()
+    }
+
+    #[test]
+    fn history_features_locate_the_spot() {
+        // One spot at pixel (x 70, y 10) of a 64×85 map on the 4×6 grid: cell (row 0, col 4),
+        // whose centre is at x = 4.5·85/6 = 63.75 px, y = 8 px; offsets in cells:
+        // dx = (70.5 − 63.75)/14.17 = 0.476, dy = (10.5 − 8)/16 = 0.156.
+        let d = dev();
+        let mut v = vec![0f32; 2 * 64 * 85];
+        v[10 * 85 + 70] = 1.0; // step 0; step 1 empty
+        let hm = Tensor::<1>::from_floats(v.as_slice(), &d).reshape([1, 2, 64, 85]);
+        let f: Vec<f32> = history_features(hm, [4, 6]).into_data().to_vec().unwrap();
+        assert_eq!(f.len(), 24 * 6);
+        let at = |cell: usize, k: usize| f[cell * 6 + k];
+        assert!((at(4, 0) - 1.0).abs() < 1e-6);
+        assert!((at(4, 1) - 0.476).abs() < 2e-3, "{}", at(4, 1));
+        assert!((at(4, 2) - 0.156).abs() < 2e-3, "{}", at(4, 2));
+        let rest: f32 = (0..24).filter(|&c| c != 4).map(|c| at(c, 0).abs()).sum::<f32>() + (0..24).map(|c| at(c, 3).abs()).sum::<f32>();
+        assert_eq!(rest, 0.0);
+    }
+
+    #[test]
+    fn gaze_stays_in_the_image() {
+        let d = dev();
+        let p = ModelPreset::tiny();
+        let g = GazePredictor::new(&p, &d);
+        let n = p.patches();
+        let out = g.from_tokens(
+            Tensor::<3>::random([2, p.past + 1, p.d()], Distribution::Normal(0.0, 3.0), &d),
+            Tensor::<3>::random([2, n, p.d()], Distribution::Normal(0.0, 3.0), &d),
+            Tensor::<3>::random([2, p.past, p.d()], Distribution::Normal(0.0, 3.0), &d),
+            Tensor::<3>::zeros([2, n, 3 * p.past], &d),
+        );
+        let v: Vec<f32> = out.gaze.into_data().to_vec().unwrap();
+        assert!(v.iter().all(|&x| (0.0..=1.0).contains(&x)), "{v:?}");
     }
 }

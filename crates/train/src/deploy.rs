@@ -31,10 +31,9 @@
 use crate::dataset::{heatmap, heatmap_sigma, resize_mask};
 use crate::saliency::SaliencyMatcher;
 use burn::module::Module;
-use burn::tensor::activation::sigmoid;
 use burn::tensor::{Device, Tensor, TensorData};
 use gazenav_data::FrameInstances;
-use gazenav_models::gaze_predictor::readout_and_patches;
+use gazenav_models::gaze_predictor::history_features;
 use gazenav_models::tokens::{sinusoidal, waypoints_from_deltas, FrameTokenizer};
 use gazenav_models::{FrameBatch, GazeInput, GazePredictor, ModelPreset, MotionPlanner, PlannerInput};
 use std::collections::{BTreeSet, VecDeque};
@@ -94,11 +93,11 @@ pub struct Pipeline {
     t: u64,
     // Cached mode.
     tokens: VecDeque<StepTokens>,
-    gaze_tokens: VecDeque<Tensor<3>>,
-    empty_gaze_token: Option<Tensor<3>>,
+    /// Per past step: its gaze-history token `[1, 1, d]` and history features `[1, h·w, 3]`.
+    gaze_tokens: VecDeque<(Tensor<3>, Tensor<3>)>,
+    empty_gaze_token: Option<(Tensor<3>, Tensor<3>)>,
     empty_mask_tokens: Option<(Tensor<3>, Tensor<3>)>,
-    pos_gaze_vis: Tensor<3>,
-    pos_gaze_hist: Tensor<3>,
+    grid: [usize; 2],
     pos_plan: Tensor<3>,
     // Uncached mode.
     raw: VecDeque<StepRaw>,
@@ -131,8 +130,7 @@ impl Pipeline {
             gaze_tokens: VecDeque::new(),
             empty_gaze_token: None,
             empty_mask_tokens: None,
-            pos_gaze_vis: sinusoidal(steps + n, d, device).unsqueeze::<3>(),
-            pos_gaze_hist: sinusoidal(p.past, d, device).unsqueeze::<3>(),
+            grid: p.grid(),
             pos_plan: sinusoidal(steps + n, d, device).unsqueeze::<3>(),
             raw: VecDeque::new(),
             past_gaze: VecDeque::new(),
@@ -166,7 +164,7 @@ impl Pipeline {
         (t.global, t.patches)
     }
 
-    fn gaze_token(&mut self, g: Option<[f64; 2]>) -> Tensor<3> {
+    fn gaze_token(&mut self, g: Option<[f64; 2]>) -> (Tensor<3>, Tensor<3>) {
         if g.is_none() {
             if let Some(t) = &self.empty_gaze_token {
                 return t.clone();
@@ -174,7 +172,7 @@ impl Pipeline {
         }
         let [h, w] = self.input;
         let hm = Tensor::<4>::from_data(TensorData::new(heatmap(g, self.input, self.sigma), [1, 1, h, w]), &self.device);
-        let tok = self.gaze.heatmaps.forward(hm);
+        let tok = (self.gaze.heatmaps.forward(hm.clone()), history_features(hm, self.grid));
         if g.is_none() {
             self.empty_gaze_token = Some(tok.clone());
         }
@@ -248,22 +246,12 @@ impl Pipeline {
         Ok(ControlOutput { step: self.t, gaze, salient, mask, waypoints })
     }
 
-    /// `GazePredictor::forward` from cached global tokens (oldest first) and the current patches.
+    /// `GazePredictor::forward` from cached global tokens (oldest first), the current patches and
+    /// the cached gaze-history tokens and features.
     fn gaze_forward(&self, glob: Vec<Tensor<3>>, patches: Tensor<3>) -> [f32; 2] {
-        let g = &self.gaze;
-        let d = patches.dims()[2];
-        let steps = glob.len();
-        let n = patches.dims()[1];
-        let vis = Tensor::cat(vec![Tensor::cat(glob, 1), patches], 1) + self.pos_gaze_vis.clone();
-        let vis = Tensor::cat(vec![g.readout_visual.val(), vis], 1);
-        let vo = g.visual.forward(vis);
-        let (r, _) = readout_and_patches(steps, n);
-        let hist = Tensor::cat(self.gaze_tokens.iter().cloned().collect(), 1) + self.pos_gaze_hist.clone();
-        let hist = Tensor::cat(vec![g.readout_gaze.val(), hist], 1);
-        let go = g.gaze.forward(hist);
-        let rv = vo.hidden.slice([0..1, r..r + 1, 0..d]).reshape([1, d]);
-        let rg = go.hidden.slice([0..1, 0..1, 0..d]).reshape([1, d]);
-        let v = host(sigmoid(g.head.forward(Tensor::cat(vec![rv, rg], 1))));
+        let tokens = Tensor::cat(self.gaze_tokens.iter().map(|t| t.0.clone()).collect(), 1);
+        let history = Tensor::cat(self.gaze_tokens.iter().map(|t| t.1.clone()).collect(), 2);
+        let v = host(self.gaze.from_tokens(Tensor::cat(glob, 1), patches, tokens, history).gaze);
         [v[0], v[1]]
     }
 

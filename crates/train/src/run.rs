@@ -74,7 +74,7 @@ pub struct TrainConfig {
     pub beta: f64,
     /// Batch size (paper 64).
     pub batch_size: usize,
-    /// Peak learning rate (paper 1e-4).
+    /// Peak learning rate ([`preset_lr`]: the paper's 1e-4 for `paper`, 1e-3 for `tiny`).
     pub lr: f64,
     /// Consecutive samples per shuffled run (see [`crate::trainer`]).
     pub run_len: usize,
@@ -88,9 +88,24 @@ pub struct TrainConfig {
     pub device: String,
 }
 
+/// Default peak learning rate of a preset: the paper's 1e-4 for `paper`; 1e-3 for `tiny`.
+///
+/// Why `tiny` differs: the paper's rate is set for 200 epochs. In the demo's budget (4 epochs,
+/// ≈ 130 AdamW steps, half of them warm-up) the tiny ViNT at 1e-4 ends at ADE 0.0970 m on the
+/// default split — no better than always predicting the mean training future (0.0957 m,
+/// `--example waypoint_baselines`); at 1e-3 it reaches 0.0678 m (docs/train.md).
+pub fn preset_lr(preset: &str) -> f64 {
+    if preset == "tiny" {
+        1e-3
+    } else {
+        1e-4
+    }
+}
+
 impl TrainConfig {
-    /// Defaults of the paper's optimisation (AdamW, batch 64, lr 1e-4, 80/20 split), α = β = 0.5
-    /// (the paper does not state its weights), τ = 5, the tiny preset, 10 epochs.
+    /// Defaults of the paper's optimisation (AdamW, batch 64, 80/20 split), α = β = 0.5 (the paper
+    /// does not state its weights), τ = 5, the tiny preset and its learning rate
+    /// ([`preset_lr`]), 10 epochs. Set `lr` again after changing `preset`.
     pub fn new(model: ModelKind, data: impl Into<PathBuf>, out: impl Into<PathBuf>) -> Self {
         TrainConfig {
             model,
@@ -102,7 +117,7 @@ impl TrainConfig {
             alpha: 0.5,
             beta: 0.5,
             batch_size: 64,
-            lr: 1e-4,
+            lr: preset_lr("tiny"),
             run_len: 8,
             max_batches: None,
             tau: DEFAULT_TAU,
