@@ -198,27 +198,30 @@ def token(d):
     return nn.Parameter(torch.randn(1, 1, d) * 0.02)
 
 
+def grid_cells(n, g):
+    """Cell of each of n pixels along an axis of g cells and its offset from the cell centre (cells)."""
+    u = (torch.arange(n, dtype=torch.float64) + 0.5) / n * g
+    c = u.floor().clamp(max=g - 1)
+    return c.long(), (u - c - 0.5).float()
+
+
+def grid_pool(x, grid, mean):
+    """[B, T, H, W] → [B, T, h, w]: sum (or mean) over equal cells, as gazenav_models::tokens::grid_pool."""
+    h, w = x.shape[-2:]
+    (cy, _), (cx, _) = grid_cells(h, grid[0]), grid_cells(w, grid[1])
+    ay, ax = F.one_hot(cy, grid[0]).T.float(), F.one_hot(cx, grid[1]).float()  # [gh, H], [W, gw]
+    if mean:
+        ay, ax = ay / ay.sum(1, keepdim=True), ax / ax.sum(0, keepdim=True)
+    return ay @ x @ ax
+
+
 def history_features(hm, grid):
     """Per-patch gaze-history features [B, h·w, 3T], as gazenav_models::gaze_predictor::history_features."""
     b, t, h, w = hm.shape
-    gh, gw = grid
     p = hm / hm.sum((2, 3), keepdim=True).clamp_min(1e-12)
-
-    def cell(n, g):
-        u = (torch.arange(n, dtype=torch.float64) + 0.5) / n * g
-        c = u.floor().clamp(max=g - 1)
-        return c.long(), (u - c - 0.5).float()
-
-    cy, oy = cell(h, gh)
-    cx, ox = cell(w, gw)
-    ay = F.one_hot(cy, gh).T.float()  # [gh, H]
-    ax = F.one_hot(cx, gw).float()  # [W, gw]
-
-    def pool(x):
-        return ay @ x @ ax
-
-    m, mx, my = pool(p), pool(p * ox), pool(p * oy[:, None])
-    return torch.stack([m, mx, my], 2).reshape(b, t * 3, gh * gw).transpose(1, 2)
+    (_, oy), (_, ox) = grid_cells(h, grid[0]), grid_cells(w, grid[1])
+    m, mx, my = grid_pool(p, grid, False), grid_pool(p * ox, grid, False), grid_pool(p * oy[:, None], grid, False)
+    return torch.stack([m, mx, my], 2).reshape(b, t * 3, grid[0] * grid[1]).transpose(1, 2)
 
 
 class GazePredictor(nn.Module):
@@ -228,7 +231,7 @@ class GazePredictor(nn.Module):
         self.frames, self.heatmaps = FrameTokenizer(p, 3), GazeCnn(p)
         self.readout_visual, self.readout_gaze = token(p.d), token(p.d)
         self.visual, self.gaze = Encoder(p), Encoder(p)
-        self.head = Mlp([3 * p.d + 3 * PAST, p.d, 3])
+        self.head = Mlp([3 * p.d + 3 * PAST + 1, p.d, 3])
         self.register_buffer("pos_v", sinusoidal(PAST + 1 + p.patches, p.d), persistent=False)
         self.register_buffer("pos_g", sinusoidal(PAST, p.d), persistent=False)
         gh, gw = p.grid
@@ -236,7 +239,10 @@ class GazePredictor(nn.Module):
         self.register_buffer("centres", torch.tensor(c), persistent=False)
         self.register_buffer("size", torch.tensor([1.0 / gw, 1.0 / gh]), persistent=False)
 
-    def from_tokens(self, glob, patches, gaze_tokens, history):
+    def coverage(self, masks):
+        return grid_pool(masks, self.p.grid, True).flatten(1)  # [B, h·w]
+
+    def from_tokens(self, glob, patches, gaze_tokens, history, people):
         b, steps, d = glob.shape
         n = patches.shape[1]
         vis = torch.cat([glob, patches], 1) + self.pos_v
@@ -245,15 +251,15 @@ class GazePredictor(nn.Module):
         g = gaze_tokens + self.pos_g
         go, _ = self.gaze(torch.cat([self.readout_gaze.expand(b, 1, d), g], 1))
         hp = vo[:, 1 + steps:1 + steps + n]
-        x = torch.cat([hp, vo[:, :1].expand(b, n, d), go[:, :1].expand(b, n, d), history], 2)
+        x = torch.cat([hp, vo[:, :1].expand(b, n, d), go[:, :1].expand(b, n, d), history, people[..., None]], 2)
         out = self.head(x.reshape(b * n, -1)).reshape(b, n, 3)
         score = torch.softmax(out[..., 0], 1)
         points = self.centres + 0.5 * torch.tanh(out[..., 1:]) * self.size
         return (points * score[..., None]).sum(1), att
 
-    def forward(self, fb, heatmaps):
+    def forward(self, fb, heatmaps, people):
         g, pt = self.frames(*fb)
-        return self.from_tokens(g, pt, self.heatmaps(heatmaps), history_features(heatmaps, self.p.grid))
+        return self.from_tokens(g, pt, self.heatmaps(heatmaps), history_features(heatmaps, self.p.grid), self.coverage(people))
 
 
 class MotionPlanner(nn.Module):
@@ -263,12 +269,17 @@ class MotionPlanner(nn.Module):
         self.frames, self.masks = FrameTokenizer(p, 3), FrameTokenizer(p, 1)
         self.modality = nn.Parameter(torch.randn(2, p.d) * 0.02)
         self.readout = token(p.d)
+        self.saliency_tag = token(p.d)
         self.encoder = Encoder(p)
         self.head = Mlp([p.d, 256, 128, 64, 32, 2 * FUTURE])
         self.register_buffer("pos", sinusoidal(PAST + 1 + p.patches, p.d), persistent=False)
 
-    def from_tokens(self, fg, fp, mg, mp):
+    def coverage(self, masks):
+        return grid_pool(masks, self.p.grid, True).flatten(1)  # [B, h·w]
+
+    def from_tokens(self, fg, fp, mg, mp, coverage):
         b, steps, d = fg.shape
+        fp = fp + coverage[..., None] * self.saliency_tag
         ft = torch.cat([fg, fp], 1) + self.pos + self.modality[0]
         mt = torch.cat([mg, mp], 1) + self.pos + self.modality[1]
         out, w = self.encoder(torch.cat([self.readout.expand(b, 1, d), ft, mt], 1))
@@ -278,7 +289,8 @@ class MotionPlanner(nn.Module):
     def forward(self, fb, mb):
         fg, fp = self.frames(*fb)
         mg, mp = self.masks(*mb)
-        return self.from_tokens(fg, fp, mg, mp)
+        images, index, batch, steps = mb
+        return self.from_tokens(fg, fp, mg, mp, self.coverage(images[index.view(batch, steps)[:, -1]]))
 
 
 class Vint(nn.Module):
@@ -319,6 +331,7 @@ def synthetic_batch(seed=0):
         "frames": (torch.randn(u, 3, h, w, generator=g), torch.tensor(idx), BATCH, PAST + 1),
         "masks": ((torch.rand(u, 1, h, w, generator=g) < 0.2).float(), torch.tensor(idx), BATCH, PAST + 1),
         "heatmaps": torch.rand(BATCH, PAST, h, w, generator=g),
+        "people": (torch.rand(BATCH, 1, h, w, generator=g) < 0.1).float(),
         "gaze": torch.rand(BATCH, 2, generator=g),
         "valid": torch.ones(BATCH),
         "waypoints": torch.randn(BATCH, FUTURE, 2, generator=g),
@@ -355,11 +368,11 @@ def train_benches(p, reps, profile):
     def planner_loss_fn():
         wp, a_act = mp(b["frames"], b["masks"])
         with torch.no_grad():
-            _, a_gaze = partner_g(b["frames"], b["heatmaps"])
+            _, a_gaze = partner_g(b["frames"], b["heatmaps"], b["people"])
         return planner_loss(wp, b["waypoints"], (a_gaze, a_act), BETA)
 
     def gaze_loss_fn():
-        g_hat, a_gaze = gp(b["frames"], b["heatmaps"])
+        g_hat, a_gaze = gp(b["frames"], b["heatmaps"], b["people"])
         with torch.no_grad():
             _, a_act = partner_m(b["frames"], b["masks"])
         return gaze_loss(g_hat, b["gaze"], b["valid"], (a_act, a_gaze), ALPHA)
@@ -428,10 +441,25 @@ class Matcher:
                     ids.add(tid)
                 union |= m
         self.last_hit = {k: s for k, s in self.last_hit.items() if t - min(s, t) <= TAU}
-        oh, ow = INPUT
-        ys = np.minimum(((np.arange(oh) + 0.5) * h / oh).astype(int), h - 1)
-        xs = np.minimum(((np.arange(ow) + 0.5) * w / ow).astype(int), w - 1)
-        return ids, union[np.ix_(ys, xs)].astype(np.float32)
+        return ids, resize_nearest(union)
+
+
+def resize_nearest(m):
+    """A camera-size boolean mask → the model input (nearest, as gazenav_train::dataset::resize_mask)."""
+    h, w = m.shape
+    oh, ow = INPUT
+    ys = np.minimum(((np.arange(oh) + 0.5) * h / oh).astype(int), h - 1)
+    xs = np.minimum(((np.arange(ow) + 0.5) * w / ow).astype(int), w - 1)
+    return m[np.ix_(ys, xs)].astype(np.float32)
+
+
+def people_mask(instances):
+    """Union of the instance masks at the model input, [1, 1, H, W] (the Gaze Predictor's pedestrians)."""
+    w, h = CAMERA
+    union = np.zeros((h, w), bool)
+    for _, m in instances:
+        union |= m
+    return torch.from_numpy(resize_nearest(union))[None, None]
 
 
 def heatmap(g):
@@ -478,7 +506,8 @@ class Pipeline:
         gaze = None
         if full:
             glob = torch.cat([s[0] for s in list(self.tok)[-PAST:]] + [gf], 1)
-            g, _ = self.gp.from_tokens(glob, gpt, torch.cat([t[0] for t in self.gaze_tok], 1), torch.cat([t[1] for t in self.gaze_tok], 2))
+            people = self.gp.coverage(people_mask(instances))
+            g, _ = self.gp.from_tokens(glob, gpt, torch.cat([t[0] for t in self.gaze_tok], 1), torch.cat([t[1] for t in self.gaze_tok], 2), people)
             gaze = g[0].tolist()
         ids, mask = self.matcher.step(self.t, instances, gaze)
         pf, ppt = self.one(self.mp.frames, frame)
@@ -493,7 +522,8 @@ class Pipeline:
         if full:
             fg = torch.cat([s[1] for s in self.tok], 1)
             mg = torch.cat([s[2] for s in self.tok], 1)
-            wp = self.mp.from_tokens(fg, ppt, mg, mpt)[0][0].tolist()
+            cov = self.mp.coverage(torch.from_numpy(mask)[None, None])
+            wp = self.mp.from_tokens(fg, ppt, mg, mpt, cov)[0][0].tolist()
         self.gaze_tok.append(self.gaze_token(gaze))
         self.t += 1
         return gaze, ids, wp
@@ -505,7 +535,7 @@ class Pipeline:
         if full:
             fb = (torch.cat([r[0] for r in self.raw]), idx, 1, PAST + 1)
             hm = torch.from_numpy(np.stack([heatmap(g) for g in self.past_gaze]))[None]
-            gaze = self.gp(fb, hm)[0][0].tolist()
+            gaze = self.gp(fb, hm, people_mask(instances))[0][0].tolist()
         ids, mask = self.matcher.step(self.t, instances, gaze)
         self.raw[-1][1] = torch.from_numpy(mask)[None, None]
         wp = None

@@ -135,11 +135,8 @@ pub fn run(a: DemoArgs) -> anyhow::Result<()> {
 fn train_and_compare(a: &DemoArgs, dataset: &Path) -> anyhow::Result<String> {
     use gazenav_train::{EvalMode, ModelKind, TrainConfig};
     let runs = a.out.join("runs");
-    let mut rows: Vec<gazenav_train::EvalResult> = vec![];
-    let mut secs = vec![];
-    for model in [ModelKind::Vint, ModelKind::Gaze2nav] {
-        let out = runs.join(model.name());
-        let mut cfg = TrainConfig::new(model, dataset, &out);
+    let config = |model: ModelKind| {
+        let mut cfg = TrainConfig::new(model, dataset, runs.join(model.name()));
         cfg.seed = a.seed;
         cfg.max_batches = a.max_batches;
         // Same planner compute for both: ViNT `epochs`; Gaze2Nav two planner phases of half.
@@ -147,17 +144,44 @@ fn train_and_compare(a: &DemoArgs, dataset: &Path) -> anyhow::Result<String> {
             ModelKind::Vint => a.epochs,
             ModelKind::Gaze2nav => a.epochs.div_ceil(2),
         };
-        let resume = gazenav_train::RunDir::open(&out).is_ok_and(|r| cfg.same_training(&r.config));
-        let t0 = std::time::Instant::now();
-        gazenav_train::train(&cfg, resume, &mut gazenav_train::trainer::Bar::default())?;
-        secs.push((model.name(), t0.elapsed().as_secs_f64()));
-        let modes: &[EvalMode] = match model {
-            ModelKind::Vint => &[EvalMode::Deployment],
-            ModelKind::Gaze2nav => &[EvalMode::Deployment, EvalMode::TeacherForced],
-        };
-        for &mode in modes {
-            rows.push(gazenav_train::evaluate(&out, dataset, mode)?);
-        }
+        let resume = gazenav_train::RunDir::open(&cfg.out).is_ok_and(|r| cfg.same_training(&r.config));
+        (cfg, resume)
+    };
+    // ViNT trains in a second process while Gaze2Nav trains in this one: Burn's CPU backend keeps
+    // a training at about one core, and its RNG is process-wide, so two trainings in one process
+    // would not be reproducible. The child is `gazenav train` with the same settings.
+    let (vint, vint_resume) = config(ModelKind::Vint);
+    std::fs::create_dir_all(&runs).with_context(|| format!("creating {}", runs.display()))?;
+    let log_path = runs.join("vint.log");
+    let log = std::fs::File::create(&log_path).with_context(|| format!("creating {}", log_path.display()))?;
+    let mut cmd = std::process::Command::new(std::env::current_exe().context("locating the gazenav binary")?);
+    cmd.arg("train").args(["--model", "vint", "--preset", &vint.preset, "--seed", &vint.seed.to_string(), "--epochs", &vint.epochs.to_string(), "--lr", &vint.lr.to_string()]);
+    cmd.arg("--data").arg(dataset).arg("--out").arg(&vint.out);
+    if let Some(m) = vint.max_batches {
+        cmd.args(["--max-batches", &m.to_string()]);
+    }
+    if vint_resume {
+        cmd.arg("--resume");
+    }
+    cmd.stdout(log.try_clone()?).stderr(log);
+    let t0 = std::time::Instant::now();
+    let child = ChildGuard(Some(cmd.spawn().context("starting the ViNT training process")?));
+    eprintln!("ViNT trains in a second process (log: {}); Gaze2Nav trains here", log_path.display());
+    let (g2n, g2n_resume) = config(ModelKind::Gaze2nav);
+    gazenav_train::train(&g2n, g2n_resume, &mut gazenav_train::trainer::Bar::default())?;
+    let g2n_secs = t0.elapsed().as_secs_f64();
+    let status = child.wait()?;
+    let vint_secs = t0.elapsed().as_secs_f64();
+    if !status.success() {
+        let text = std::fs::read_to_string(&log_path).unwrap_or_default();
+        let tail: Vec<&str> = text.lines().rev().take(5).collect::<Vec<_>>().into_iter().rev().collect();
+        anyhow::bail!("ViNT training failed ({status}); last lines of {}:\n{}", log_path.display(), tail.join("\n"));
+    }
+    eprintln!("ViNT done ({vint_secs:.0} s from start, Gaze2Nav {g2n_secs:.0} s); evaluating");
+    let secs = [("vint", vint_secs), ("gaze2nav", g2n_secs)];
+    let mut rows: Vec<gazenav_train::EvalResult> = vec![gazenav_train::evaluate(&vint.out, dataset, EvalMode::Deployment)?];
+    for mode in [EvalMode::Deployment, EvalMode::TeacherForced] {
+        rows.push(gazenav_train::evaluate(&g2n.out, dataset, mode)?);
     }
     let models: Vec<serde_json::Value> = rows
         .iter()
@@ -169,8 +193,12 @@ fn train_and_compare(a: &DemoArgs, dataset: &Path) -> anyhow::Result<String> {
             })
         })
         .collect();
-    write_json(&a.out.join("results.json"), &serde_json::json!({ "models": models }))?;
-    let table = comparison_table(&rows);
+    // The constant mean-future guess on the same samples: what "learned nothing" scores.
+    let reference = gazenav_train::mean_future_reference(&vint.out, dataset)?;
+    write_json(&a.out.join("results.json"), &serde_json::json!({ "models": models, "reference": { "mean_future": reference } }))?;
+    let mut table = comparison_table(&rows);
+    let by = |k: &str| reference.ade_by_scenario.get(k).copied().flatten().map_or("—".to_string(), |x| format!("{x:.4}"));
+    table += &format!("| mean training future (reference) | — | {:.4} | | | | {} / {} / {} | | |\n", reference.ade, by("following"), by("overtaking"), by("crossing"));
     println!("Table 2 (simulated GazeNav, held-out recordings)\n{table}");
     let g = |mode: EvalMode| rows.iter().find(|r| r.model == "gaze2nav" && r.mode == mode).map(|r| r.ade);
     let v = rows.iter().find(|r| r.model == "vint").map(|r| r.ade);
@@ -178,7 +206,7 @@ fn train_and_compare(a: &DemoArgs, dataset: &Path) -> anyhow::Result<String> {
     if let (Some(gd), Some(v)) = (g(EvalMode::Deployment), v) {
         s += &format!("Gaze2Nav (deployment) ADE {gd:.4} m vs ViNT {v:.4} m: {:+.1} %.\n", 100.0 * (gd - v) / v);
     }
-    s += &format!("Training: {} (tiny preset, seed {}); runs in `runs/`, metrics in `results.json`.\n", secs.iter().map(|(n, t)| format!("{n} {t:.0} s")).collect::<Vec<_>>().join(", "), a.seed);
+    s += &format!("Training (side by side, one process each): {} (tiny preset, seed {}); runs in `runs/`, metrics in `results.json`.\n", secs.iter().map(|(n, t)| format!("{n} {t:.0} s")).collect::<Vec<_>>().join(", "), a.seed);
     Ok(s)
 }
 
@@ -204,4 +232,23 @@ fn atomic_write(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     std::fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
     std::fs::rename(&tmp, path).with_context(|| format!("renaming to {}", path.display()))?;
     Ok(())
+}
+
+/// Kills the child process when dropped before [`ChildGuard::wait`] (an error in this process
+/// must not leave a training running in the background).
+struct ChildGuard(Option<std::process::Child>);
+
+impl ChildGuard {
+    fn wait(mut self) -> anyhow::Result<std::process::ExitStatus> {
+        Ok(self.0.take().expect("child not yet waited for").wait()?)
+    }
+}
+
+impl Drop for ChildGuard {
+    fn drop(&mut self) {
+        if let Some(c) = self.0.as_mut() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
 }

@@ -16,6 +16,12 @@
 //!   memorised the training recordings from the frames (docs/train.md, "Why the Gaze Predictor
 //!   does not use its history"); scoring patches is translation-equivariant (Sun et al., 2018,
 //!   *Integral Human Pose Regression*), so "look at the pedestrian here" transfers across scenes.
+//! - **Pedestrian coverage per patch** (ours): the share of each cell covered by the tracked
+//!   pedestrians' masks at t (the perception stage's output, which Semantic Saliency Matching uses
+//!   anyway), one more number per patch for the head. Why: the paper's predictor starts from an
+//!   ImageNet-trained EfficientNet that already knows people; the tiny preset's encoder is
+//!   trained from scratch on minutes of video and, in the demo's budget, does not learn where
+//!   people are — 90 % of the simulated fixations land on one.
 //! - **History features per patch** ([`history_features`], ours, CoordConv-like): for each past
 //!   heatmap j, its share of mass in patch i and that mass times the centroid's offset from the
 //!   patch centre (in patch units) — `3T` numbers aligned with the patch they describe, so "look
@@ -24,7 +30,7 @@
 
 use crate::attention::{attention_map, Encoder};
 use crate::preset::ModelPreset;
-use crate::tokens::{sinusoidal, FrameBatch, FrameTokenizer, GazeCnn, Mlp};
+use crate::tokens::{coverage, grid_cells, grid_pool, sinusoidal, FrameBatch, FrameTokenizer, GazeCnn, Mlp};
 use burn::module::{Module, Param};
 use burn::tensor::activation::{softmax, tanh};
 use burn::tensor::{Device, Distribution, Tensor};
@@ -37,6 +43,10 @@ pub struct GazeInput {
     pub frames: FrameBatch,
     /// Gaze heatmaps of steps t−T … t−1, `[B, T, H, W]`, maximum 1 (0 everywhere when missing).
     pub heatmaps: Tensor<4>,
+    /// The current frame's tracked pedestrians, the union of their instance masks at the model
+    /// input `[B, 1, H, W]` (0/1) — what Semantic Saliency Matching matches ĝ against, so a
+    /// deployed robot has it too.
+    pub people: Tensor<4>,
 }
 
 /// Outputs of one batch.
@@ -63,7 +73,7 @@ pub struct GazePredictor {
     pub visual: Encoder,
     /// Transformer over the gaze-history tokens.
     pub gaze: Encoder,
-    /// Per-patch MLP `3d + 3T → d → 3` (score, x offset, y offset).
+    /// Per-patch MLP `3d + 3T + 1 → d → 3` (score, x offset, y offset).
     pub head: Mlp,
     /// Patch grid `[h, w]` of the current frame.
     pub grid: [usize; 2],
@@ -81,36 +91,13 @@ pub fn history_features(heatmaps: Tensor<4>, grid: [usize; 2]) -> Tensor<3> {
     let dev = heatmaps.device();
     let total = heatmaps.clone().sum_dim(3).sum_dim(2).clamp_min(1e-12); // [B, T, 1, 1]
     let p = heatmaps / total; // each map sums to 1 (or stays 0)
-    // Cell index of each pixel row/column and its position relative to its cell centre (in cells).
-    let cell = |n: usize, g: usize| -> (Vec<usize>, Vec<f32>) {
-        (0..n)
-            .map(|i| {
-                let u = (i as f64 + 0.5) / n as f64 * g as f64; // position in cells
-                let c = (u.floor() as usize).min(g - 1);
-                (c, (u - c as f64 - 0.5) as f32)
-            })
-            .unzip()
-    };
-    let (cy, oy) = cell(h, gh);
-    let (cx, ox) = cell(w, gw);
-    // One-hot pixel → cell assignment matrices: A_y `[gh, H]`, A_x `[W, gw]`.
-    let mut ay = vec![0f32; gh * h];
-    for (i, &c) in cy.iter().enumerate() {
-        ay[c * h + i] = 1.0;
-    }
-    let mut ax = vec![0f32; w * gw];
-    for (j, &c) in cx.iter().enumerate() {
-        ax[j * gw + c] = 1.0;
-    }
-    let ay = Tensor::<1>::from_floats(ay.as_slice(), &dev).reshape([1, 1, gh, h]);
-    let ax = Tensor::<1>::from_floats(ax.as_slice(), &dev).reshape([1, 1, w, gw]);
+    let (_, ox) = grid_cells(w, gw);
+    let (_, oy) = grid_cells(h, gh);
     let offx = Tensor::<1>::from_floats(ox.as_slice(), &dev).reshape([1, 1, 1, w]);
     let offy = Tensor::<1>::from_floats(oy.as_slice(), &dev).reshape([1, 1, h, 1]);
-    // Pool a per-pixel quantity `[B, T, H, W]` into cells `[B, T, gh, gw]`.
-    let pool = |x: Tensor<4>| ay.clone().matmul(x).matmul(ax.clone());
-    let m = pool(p.clone());
-    let mx = pool(p.clone() * offx);
-    let my = pool(p * offy);
+    let m = grid_pool(p.clone(), grid, false);
+    let mx = grid_pool(p.clone() * offx, grid, false);
+    let my = grid_pool(p * offy, grid, false);
     // [B, T, 3, gh, gw] → [B, gh·gw, T·3]
     Tensor::stack::<5>(vec![m, mx, my], 2).reshape([b, t * 3, gh * gw]).swap_dims(1, 2)
 }
@@ -144,7 +131,7 @@ impl GazePredictor {
             readout_gaze: learned_token(d, device),
             visual: p.transformer.init(device),
             gaze: p.transformer.init(device),
-            head: Mlp::new(&[3 * d + 3 * p.past, d, 3], device),
+            head: Mlp::new(&[3 * d + 3 * p.past + 1, d, 3], device),
             grid: p.grid(),
         }
     }
@@ -154,13 +141,19 @@ impl GazePredictor {
         let t = self.frames.tokens(&x.frames);
         let gaze_tokens = self.heatmaps.forward(x.heatmaps.clone());
         let history = history_features(x.heatmaps.clone(), self.grid);
-        self.from_tokens(t.global, t.patches, gaze_tokens, history)
+        self.from_tokens(t.global, t.patches, gaze_tokens, history, self.coverage(x.people.clone()))
+    }
+
+    /// Share of each patch cell that the masks `[B, 1, H, W]` cover → `[B, h·w]`.
+    pub fn coverage(&self, masks: Tensor<4>) -> Tensor<2> {
+        coverage(masks, self.grid)
     }
 
     /// The forward pass after the encoders: frame global tokens `[B, T+1, d]`, the current
     /// frame's patch tokens `[B, h·w, d]`, gaze-history tokens `[B, T, d]` ([`GazeCnn`]) and
-    /// [`history_features`] `[B, h·w, 3T]` (the deployed pipeline caches all four per frame).
-    pub fn from_tokens(&self, global: Tensor<3>, patches: Tensor<3>, gaze_tokens: Tensor<3>, history: Tensor<3>) -> GazeOutput {
+    /// [`history_features`] `[B, h·w, 3T]` (the deployed pipeline caches these per frame), and
+    /// the current pedestrians' [`Self::coverage`] `[B, h·w]`.
+    pub fn from_tokens(&self, global: Tensor<3>, patches: Tensor<3>, gaze_tokens: Tensor<3>, history: Tensor<3>, people: Tensor<2>) -> GazeOutput {
         let [b, steps, d] = global.dims();
         let n = patches.dims()[1];
         let dev = global.device();
@@ -176,8 +169,8 @@ impl GazePredictor {
         let rv = vo.hidden.clone().slice([0..b, r..r + 1, 0..d]).expand([b, n, d]);
         let rg = go.hidden.slice([0..b, 0..1, 0..d]).expand([b, n, d]);
         let hp = vo.hidden.slice([0..b, patch_range, 0..d]);
-        let f = history.dims()[2];
-        let input = Tensor::cat(vec![hp, rv, rg, history], 2).reshape([b * n, 3 * d + f]);
+        let f = history.dims()[2] + 1;
+        let input = Tensor::cat(vec![hp, rv, rg, history, people.unsqueeze_dim::<3>(2)], 2).reshape([b * n, 3 * d + f]);
         let out = self.head.forward(input).reshape([b, n, 3]);
         let score = softmax(out.clone().slice([0..b, 0..n, 0..1]).reshape([b, n]), 1); // [B, n]
         let [gh, gw] = self.grid;
@@ -206,7 +199,7 @@ mod tests {
         let mut v = vec![0f32; 2 * 64 * 85];
         v[10 * 85 + 70] = 1.0; // step 0; step 1 empty
         let hm = Tensor::<1>::from_floats(v.as_slice(), &d).reshape([1, 2, 64, 85]);
-        let f: Vec<f32> = history_features(hm, [4, 6]).into_data().to_vec().unwrap();
+        let f: Vec<f32> = history_features(hm, [4, 6]).into_data().try_to_vec::<f32>().unwrap();
         assert_eq!(f.len(), 24 * 6);
         let at = |cell: usize, k: usize| f[cell * 6 + k];
         assert!((at(4, 0) - 1.0).abs() < 1e-6);
@@ -227,8 +220,9 @@ mod tests {
             Tensor::<3>::random([2, n, p.d()], Distribution::Normal(0.0, 3.0), &d),
             Tensor::<3>::random([2, p.past, p.d()], Distribution::Normal(0.0, 3.0), &d),
             Tensor::<3>::zeros([2, n, 3 * p.past], &d),
+            Tensor::<2>::ones([2, n], &d),
         );
-        let v: Vec<f32> = out.gaze.into_data().to_vec().unwrap();
+        let v: Vec<f32> = out.gaze.into_data().try_to_vec::<f32>().unwrap();
         assert!(v.iter().all(|&x| (0.0..=1.0).contains(&x)), "{v:?}");
     }
 }

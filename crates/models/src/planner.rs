@@ -12,11 +12,18 @@
 //! same keys and grid as the Gaze Predictor's `A_gaze` (see [`crate::attention`]). The mask's
 //! current patches are kept as tokens so the planner sees *where* the salient people are, not only
 //! a pooled summary.
+//!
+//! **Saliency tag (ours).** The share of each current patch cell that `M_t` covers, times a
+//! learned d-vector, is added to that cell's **frame** patch token (as a modality or position
+//! embedding is added): the planner's readout can then tell the salient people's frame features
+//! from the rest directly, instead of matching mask tokens to frame tokens by position. Why: with
+//! the mask tokens alone, the planner gained nothing even from masks of recorded gaze
+//! (docs/train.md).
 
 use crate::attention::{attention_map, Encoder};
 use crate::gaze_predictor::{learned_token, readout_and_patches};
 use crate::preset::ModelPreset;
-use crate::tokens::{sinusoidal, waypoints_from_deltas, FrameBatch, FrameTokenizer, Mlp};
+use crate::tokens::{coverage, sinusoidal, waypoints_from_deltas, FrameBatch, FrameTokenizer, Mlp};
 use burn::module::{Module, Param};
 use burn::tensor::{Device, Distribution, Tensor};
 
@@ -49,6 +56,10 @@ pub struct MotionPlanner {
     pub modality: Param<Tensor<2>>,
     /// Learned readout token `[1, 1, d]`.
     pub readout: Param<Tensor<3>>,
+    /// Saliency tag `[1, 1, d]`, added to frame patch tokens in proportion to `M_t`'s coverage.
+    pub saliency_tag: Param<Tensor<3>>,
+    /// Patch grid `[h, w]` of the current frame.
+    pub grid: [usize; 2],
     /// The Transformer.
     pub encoder: Encoder,
     /// ViNT's MLP decoder widths `d → 256 → 128 → 64 → 32 → 2k`.
@@ -66,6 +77,8 @@ impl MotionPlanner {
             masks: FrameTokenizer::new(p, 1, device),
             modality: Param::from_tensor(Tensor::<2>::random([2, d], Distribution::Normal(0.0, 0.02), device)),
             readout: learned_token(d, device),
+            saliency_tag: learned_token(d, device),
+            grid: p.grid(),
             encoder: p.transformer.init(device),
             head: Mlp::new(&[d, 256, 128, 64, 32, 2 * p.future], device),
             future: p.future,
@@ -76,15 +89,29 @@ impl MotionPlanner {
     pub fn forward(&self, x: &PlannerInput) -> PlannerOutput {
         let f = self.frames.tokens(&x.frames);
         let m = self.masks.tokens(&x.masks);
-        let [b, steps, d] = f.global.dims();
-        let n = f.patches.dims()[1];
-        let dev = f.global.device();
+        let current = x.masks.images.clone().select(0, x.masks.current());
+        self.from_tokens(f.global, f.patches, m.global, m.patches, self.coverage(current))
+    }
+
+    /// Share of each patch cell that the masks `[B, 1, H, W]` cover → `[B, h·w]`.
+    pub fn coverage(&self, masks: Tensor<4>) -> Tensor<2> {
+        coverage(masks, self.grid)
+    }
+
+    /// The forward pass after the encoders: frame and mask global tokens `[B, T+1, d]`, their
+    /// current patch tokens `[B, h·w, d]` and the current mask's [`Self::coverage`] `[B, h·w]`
+    /// (the deployed pipeline caches the tokens per frame).
+    pub fn from_tokens(&self, frame_global: Tensor<3>, frame_patches: Tensor<3>, mask_global: Tensor<3>, mask_patches: Tensor<3>, coverage: Tensor<2>) -> PlannerOutput {
+        let [b, steps, d] = frame_global.dims();
+        let n = frame_patches.dims()[1];
+        let dev = frame_global.device();
         let pos = sinusoidal(steps + n, d, &dev).unsqueeze::<3>();
         let emb = self.modality.val();
         let e0 = emb.clone().slice([0..1, 0..d]).unsqueeze::<3>();
         let e1 = emb.slice([1..2, 0..d]).unsqueeze::<3>();
-        let ft = Tensor::cat(vec![f.global, f.patches], 1) + pos.clone() + e0;
-        let mt = Tensor::cat(vec![m.global, m.patches], 1) + pos + e1;
+        let tagged = frame_patches + coverage.unsqueeze_dim::<3>(2) * self.saliency_tag.val();
+        let ft = Tensor::cat(vec![frame_global, tagged], 1) + pos.clone() + e0;
+        let mt = Tensor::cat(vec![mask_global, mask_patches], 1) + pos + e1;
         let seq = Tensor::cat(vec![self.readout.val().expand([b, 1, d]), ft, mt], 1);
         let out = self.encoder.forward(seq);
         let (r, patches) = readout_and_patches(steps, n);

@@ -41,7 +41,7 @@ impl FrameBatch {
     }
 
     /// Index tensor of every sample's current (last) step `[B]`.
-    fn current(&self) -> Tensor<1, Int> {
+    pub fn current(&self) -> Tensor<1, Int> {
         let cur: Vec<i64> = (0..self.batch).map(|b| self.index_host[b * self.steps + self.steps - 1] as i64).collect();
         Tensor::<1, Int>::from_ints(cur.as_slice(), &self.images.device())
     }
@@ -192,4 +192,88 @@ impl Mlp {
 pub fn waypoints_from_deltas(deltas: Tensor<2>, k: usize) -> Tensor<3> {
     let b = deltas.dims()[0];
     deltas.reshape([b, k, 2]).cumsum(1)
+}
+
+/// Pools per-pixel maps `[B, T, H, W]` into an equal-cell `grid` `[h, w]` → `[B, T, h, w]`:
+/// the **sum** over each cell (`mean = false`) or the **mean** (`mean = true`, e.g. the share of
+/// a cell a mask covers). Pixel rows/columns go to the cell holding their centre, so the cells
+/// tile the image exactly even when `W / w` is not an integer (85 / 6). Also returns, per pixel
+/// row and column, its centre's offset from its cell's centre in cells (`[H]`, `[W]`, in −½ … ½).
+pub fn grid_pool(x: Tensor<4>, grid: [usize; 2], mean: bool) -> Tensor<4> {
+    let [_, _, h, w] = x.dims();
+    let dev = x.device();
+    let (ay, ax) = grid_assignment(h, w, grid, mean, &dev);
+    ay.matmul(x).matmul(ax)
+}
+
+/// Share of each cell of `grid` that masks `[B, 1, H, W]` (0/1) cover → `[B, h·w]`, row-major
+/// as the patch tokens.
+pub fn coverage(masks: Tensor<4>, grid: [usize; 2]) -> Tensor<2> {
+    let b = masks.dims()[0];
+    grid_pool(masks, grid, true).reshape([b, grid[0] * grid[1]])
+}
+
+/// Cell of each of `n` pixels along an axis of `g` cells, and the pixel centre's offset from its
+/// cell's centre, in cells.
+pub fn grid_cells(n: usize, g: usize) -> (Vec<usize>, Vec<f32>) {
+    (0..n)
+        .map(|i| {
+            let u = (i as f64 + 0.5) / n as f64 * g as f64; // position in cells
+            let c = (u.floor() as usize).min(g - 1);
+            (c, (u - c as f64 - 0.5) as f32)
+        })
+        .unzip()
+}
+
+/// Row and column assignment matrices `[1, 1, h, H]` and `[1, 1, W, w]` (one-hot; divided by
+/// the cell's pixel count per axis when `mean`).
+fn grid_assignment(h: usize, w: usize, grid: [usize; 2], mean: bool, dev: &Device) -> (Tensor<4>, Tensor<4>) {
+    let [gh, gw] = grid;
+    let (cy, _) = grid_cells(h, gh);
+    let (cx, _) = grid_cells(w, gw);
+    let count = |cells: &[usize], g: usize| -> Vec<f32> {
+        let mut c = vec![0f32; g];
+        cells.iter().for_each(|&i| c[i] += 1.0);
+        c
+    };
+    let (ny, nx) = (count(&cy, gh), count(&cx, gw));
+    let mut ay = vec![0f32; gh * h];
+    for (i, &c) in cy.iter().enumerate() {
+        ay[c * h + i] = if mean { 1.0 / ny[c] } else { 1.0 };
+    }
+    let mut ax = vec![0f32; w * gw];
+    for (j, &c) in cx.iter().enumerate() {
+        ax[j * gw + c] = if mean { 1.0 / nx[c] } else { 1.0 };
+    }
+    (Tensor::<1>::from_floats(ay.as_slice(), dev).reshape([1, 1, gh, h]), Tensor::<1>::from_floats(ax.as_slice(), dev).reshape([1, 1, w, gw]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grid_pool_tiles_85_pixels_into_6_cells() {
+        // Columns go to the cell holding their centre: 85 / 6 = 14.17 px per cell, so cell 0
+        // holds columns 0–13 (14 px) and cell 1 columns 14–27. A mask over rows 0–15 (all of
+        // grid row 0 at 64 / 4 = 16 px) and columns 0–14 covers cell 0 fully and 1 of cell 1's
+        // 14 columns.
+        let dev = crate::device::DeviceChoice::Flex.device().unwrap();
+        let (cells, _) = grid_cells(85, 6);
+        assert_eq!(cells.iter().filter(|&&c| c == 0).count(), 14);
+        assert_eq!(cells.iter().filter(|&&c| c == 5).count(), 14);
+        let mut v = vec![0f32; 64 * 85];
+        for y in 0..16 {
+            for x in 0..15 {
+                v[y * 85 + x] = 1.0;
+            }
+        }
+        let m = Tensor::<1>::from_floats(v.as_slice(), &dev).reshape([1, 1, 64, 85]);
+        let mean: Vec<f32> = grid_pool(m.clone(), [4, 6], true).into_data().try_to_vec::<f32>().unwrap();
+        assert!((mean[0] - 1.0).abs() < 1e-6 && (mean[1] - 1.0 / 14.0).abs() < 1e-6, "{:?}", &mean[..3]);
+        assert!(mean[2..].iter().all(|&x| x == 0.0));
+        let sum: Vec<f32> = grid_pool(m, [4, 6], false).into_data().try_to_vec::<f32>().unwrap();
+        assert_eq!(sum[0], 16.0 * 14.0);
+        assert_eq!(sum[1], 16.0);
+    }
 }

@@ -21,7 +21,8 @@ fn gaze_predictor_shapes() {
     let p = ModelPreset::tiny();
     let m = GazePredictor::new(&p, &dev);
     let heat = Tensor::<4>::random([2, 5, p.input[0], p.input[1]], Distribution::Uniform(0.0, 1.0), &dev);
-    let o = m.forward(&GazeInput { frames: frames(3, &dev), heatmaps: heat });
+    let people = Tensor::<4>::random([2, 1, p.input[0], p.input[1]], Distribution::Uniform(0.0, 1.0), &dev).lower_elem(0.1).float();
+    let o = m.forward(&GazeInput { frames: frames(3, &dev), heatmaps: heat, people });
     assert_eq!(o.gaze.dims(), [2, 2]);
     assert_eq!(o.attention.dims(), [2, 24]);
     let g = o.gaze.into_data().try_to_vec::<f32>().unwrap();

@@ -51,6 +51,7 @@ fn synthetic_batch(p: &ModelPreset, dev: &Device) -> Batch {
         frames,
         masks: Some(FrameBatch::new(masks, index, BATCH, steps)),
         heatmaps: Some(Tensor::<4>::random([BATCH, p.past, h, w], Distribution::Uniform(0.0, 1.0), dev)),
+        people: Some(Tensor::<4>::random([BATCH, 1, h, w], Distribution::Uniform(0.0, 1.0), dev).lower_elem(0.1).float()),
         gaze: Tensor::<2>::random([BATCH, 2], Distribution::Uniform(0.0, 1.0), dev),
         gaze_valid: Tensor::<1>::ones([BATCH], dev),
         waypoints: Tensor::<3>::random([BATCH, p.future, 2], Distribution::Normal(0.0, 1.0), dev),

@@ -13,20 +13,10 @@ fn main() -> anyhow::Result<()> {
     let split: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(std::path::Path::new(&run).join("split.json"))?)?;
     let ids = |k: &str| -> Vec<String> { split[k].as_array().unwrap().iter().map(|v| v.as_str().unwrap().to_string()).collect() };
     let (train, test) = (ids("train"), ids("test"));
-    let d = gazenav_train::dataset::load(std::path::Path::new(&data), [64, 85], 5, 2, gazenav_train::DEFAULT_TAU, None)?;
-    let mut mean = [[0.0; 2]; 2];
-    let mut n = 0.0;
-    for r in d.recs.iter().filter(|r| train.contains(&r.id)) {
-        for s in &r.samples {
-            for k in 0..2 {
-                for c in 0..2 {
-                    mean[k][c] += s.future[k][c];
-                }
-            }
-            n += 1.0;
-        }
-    }
-    mean.iter_mut().flatten().for_each(|v| *v /= n);
+    let d = gazenav_train::dataset::load(std::path::Path::new(&data), [64, 85], 5, 2, gazenav_train::DEFAULT_TAU, Some(&test))?;
+    let reference = gazenav_train::mean_future_reference(std::path::Path::new(&run), std::path::Path::new(&data))?;
+    let mean = [reference.waypoints[0], reference.waypoints[1]];
+    let n = train.len();
     let mut rows: Vec<(&str, Vec<(gazenav_data::Scenario, Vec<P2>, Vec<P2>)>)> = vec![("mean training future", vec![]), ("constant velocity (odometry)", vec![]), ("constant forward speed (odometry)", vec![]), ("mean, forward error only", vec![]), ("mean, lateral error only", vec![])];
     for r in d.recs.iter().filter(|r| test.contains(&r.id)) {
         for s in &r.samples {
@@ -48,7 +38,7 @@ fn main() -> anyhow::Result<()> {
             rows[4].1.push((r.scenario, lat_only, s.future.clone()));
         }
     }
-    println!("mean training future {mean:?} (n = {n})");
+    println!("mean training future {mean:?} ({n} training recordings)");
     for (name, v) in &rows {
         let a = v.iter().map(|(_, p, t)| ade(p, t)).sum::<f64>() / v.len() as f64;
         let by = ade_by_scenario(v.iter().map(|(s, p, t)| (*s, p.as_slice(), t.as_slice())));

@@ -31,7 +31,7 @@ pub struct Sources<'a, 'm> {
 pub struct Needs {
     /// Saliency masks (planner).
     pub masks: bool,
-    /// Gaze-history heatmaps (gaze predictor).
+    /// Gaze-history heatmaps and pedestrian masks (gaze predictor).
     pub heatmaps: bool,
 }
 
@@ -44,6 +44,8 @@ pub struct Batch {
     pub masks: Option<FrameBatch>,
     /// Heatmaps of the gaze history t−T … t−1, `[B, T, H, W]`.
     pub heatmaps: Option<Tensor<4>>,
+    /// The current step's pedestrian masks `[B, 1, H, W]` (with the heatmaps).
+    pub people: Option<Tensor<4>>,
     /// Recorded gaze g_t `[B, 2]` (0 where missing).
     pub gaze: Tensor<2>,
     /// 1 where g_t exists `[B]`.
@@ -93,6 +95,10 @@ pub fn build(data: &Data, windows: &[Window], needs: Needs, src: &Sources<'_, '_
         }
         Tensor::<4>::from_data(TensorData::new(v, [b, past, h, w]), device)
     });
+    let people = needs.heatmaps.then(|| {
+        let v: Vec<f32> = windows.iter().flat_map(|win| data.recs[win.rec].people[win.step].iter().copied()).collect();
+        Tensor::<4>::from_data(TensorData::new(v, [b, 1, h, w]), device)
+    });
     let (mut g, mut valid, mut wp) = (vec![], vec![], vec![]);
     for win in windows {
         match data.recs[win.rec].gaze_norm(win.step) {
@@ -114,6 +120,7 @@ pub fn build(data: &Data, windows: &[Window], needs: Needs, src: &Sources<'_, '_
         frames,
         masks,
         heatmaps,
+        people,
         gaze: Tensor::<2>::from_data(TensorData::new(g, [b, 2]), device),
         gaze_valid: Tensor::<1>::from_data(TensorData::new(valid, [b]), device),
         waypoints: Tensor::<3>::from_data(TensorData::new(wp, [b, future, 2]), device),

@@ -42,6 +42,9 @@ pub struct RecData {
     pub masks: Vec<Vec<f32>>,
     /// Per step: salient ids from recorded gaze.
     pub salient: Vec<BTreeSet<u32>>,
+    /// Per step: the union of the tracked pedestrians' masks at the model input, `H·W` of 0/1
+    /// (the Gaze Predictor's pedestrian input).
+    pub people: Vec<Vec<f32>>,
     /// Training/evaluation samples (T past frames, k future waypoints).
     pub samples: Vec<Sample>,
 }
@@ -119,8 +122,10 @@ fn load_recording(rec: &Recording, input: [usize; 2], past: usize, future: usize
         instances,
         masks: vec![],
         salient: vec![],
+        people: vec![],
         samples: vec![],
     };
+    data.people = data.instances.iter().enumerate().map(|(s, fi)| people_mask(fi, cam, input).map_err(|e| anyhow::anyhow!("{}: step {s}: {e}", data.id))).collect::<anyhow::Result<_>>()?;
     let gaze: Vec<Option<[f64; 2]>> = (0..data.steps.len()).map(|s| data.gaze_norm(s)).collect();
     let (masks, salient) = match_saliency(&data, &gaze, input, tau)?;
     data.masks = masks;
@@ -144,6 +149,25 @@ pub fn match_saliency(rec: &RecData, gaze: &[Option<[f64; 2]>], input: [usize; 2
         ids.push(sal.ids);
     }
     Ok((masks, ids))
+}
+
+/// The union of a frame's instance masks (camera `(width, height)`), resized to the model input.
+///
+/// # Errors
+/// If a mask is malformed or not of the camera size.
+pub(crate) fn people_mask(fi: &FrameInstances, camera: (u32, u32), input: [usize; 2]) -> Result<Vec<f32>, String> {
+    let (w, h) = camera;
+    let mut union = vec![false; w as usize * h as usize];
+    for inst in &fi.instances {
+        let rle = gazenav_data::Rle::from_json(&inst.mask)?;
+        if (rle.width, rle.height) != (w, h) {
+            return Err(format!("mask is {}×{}, the camera is {w}×{h}", rle.width, rle.height));
+        }
+        for (u, v) in union.iter_mut().zip(rle.decode()) {
+            *u |= v;
+        }
+    }
+    Ok(resize_mask(&union, w as usize, h as usize, input))
 }
 
 /// Nearest-neighbour resize of a binary mask to `[H, W]` (training masks and the deployed

@@ -28,13 +28,13 @@
 //! predictor runs where frames t−T … t exist); Semantic Saliency Matching still runs with no
 //! gaze, so the masks of those steps exist when the planner needs them.
 
-use crate::dataset::{heatmap, heatmap_sigma, resize_mask};
+use crate::dataset::{heatmap, heatmap_sigma, people_mask, resize_mask};
 use crate::saliency::SaliencyMatcher;
 use burn::module::Module;
 use burn::tensor::{Device, Tensor, TensorData};
 use gazenav_data::FrameInstances;
 use gazenav_models::gaze_predictor::history_features;
-use gazenav_models::tokens::{sinusoidal, waypoints_from_deltas, FrameTokenizer};
+use gazenav_models::tokens::FrameTokenizer;
 use gazenav_models::{FrameBatch, GazeInput, GazePredictor, ModelPreset, MotionPlanner, PlannerInput};
 use std::collections::{BTreeSet, VecDeque};
 
@@ -98,7 +98,6 @@ pub struct Pipeline {
     empty_gaze_token: Option<(Tensor<3>, Tensor<3>)>,
     empty_mask_tokens: Option<(Tensor<3>, Tensor<3>)>,
     grid: [usize; 2],
-    pos_plan: Tensor<3>,
     // Uncached mode.
     raw: VecDeque<StepRaw>,
     past_gaze: VecDeque<Option<[f64; 2]>>,
@@ -113,7 +112,6 @@ impl Pipeline {
     /// frames whose instance masks are `camera = (width, height)` pixels, with saliency memory
     /// `tau` steps.
     pub fn new(p: &ModelPreset, gaze: GazePredictor, planner: MotionPlanner, camera: (u32, u32), tau: u64, mode: CacheMode, device: &Device) -> Self {
-        let (d, steps, n) = (p.d(), p.past + 1, p.patches());
         Pipeline {
             gaze: gaze.valid(),
             planner: planner.valid(),
@@ -131,7 +129,6 @@ impl Pipeline {
             empty_gaze_token: None,
             empty_mask_tokens: None,
             grid: p.grid(),
-            pos_plan: sinusoidal(steps + n, d, device).unsqueeze::<3>(),
             raw: VecDeque::new(),
             past_gaze: VecDeque::new(),
         }
@@ -195,6 +192,11 @@ impl Pipeline {
         Ok(out)
     }
 
+    /// The union of the instances' masks at the model input (the Gaze Predictor's pedestrians).
+    fn people(&self, instances: &FrameInstances) -> anyhow::Result<Vec<f32>> {
+        people_mask(instances, self.camera, self.input).map_err(|e| anyhow::anyhow!("step {}: {e}", self.t))
+    }
+
     fn saliency(&mut self, instances: &FrameInstances, gaze: Option<[f32; 2]>) -> anyhow::Result<(BTreeSet<u32>, Vec<f32>)> {
         let g = gaze.map(|g| [g[0] as f64, g[1] as f64]);
         let s = self.matcher.step(self.t, instances, g).map_err(|e| anyhow::anyhow!("step {}: {e}", self.t))?;
@@ -215,7 +217,7 @@ impl Pipeline {
         let gaze = if full {
             let mut glob: Vec<Tensor<3>> = self.tokens.iter().skip(self.tokens.len() + 1 - steps).map(|s| s.gaze_frame.clone()).collect();
             glob.push(gf.clone());
-            Some(self.gaze_forward(glob, gp))
+            Some(self.gaze_forward(glob, gp, &self.people(instances)?))
         } else {
             None
         };
@@ -238,7 +240,7 @@ impl Pipeline {
         while self.tokens.len() > steps {
             self.tokens.pop_front();
         }
-        let waypoints = full.then(|| self.planner_forward(pp, mp));
+        let waypoints = full.then(|| self.planner_forward(pp, mp, &mask));
         // The new prediction joins the gaze history (encoded once).
         let tok = self.gaze_token(gaze.map(|g| [g[0] as f64, g[1] as f64]));
         self.gaze_tokens.push_back(tok);
@@ -248,29 +250,22 @@ impl Pipeline {
 
     /// `GazePredictor::forward` from cached global tokens (oldest first), the current patches and
     /// the cached gaze-history tokens and features.
-    fn gaze_forward(&self, glob: Vec<Tensor<3>>, patches: Tensor<3>) -> [f32; 2] {
+    fn gaze_forward(&self, glob: Vec<Tensor<3>>, patches: Tensor<3>, people: &[f32]) -> [f32; 2] {
         let tokens = Tensor::cat(self.gaze_tokens.iter().map(|t| t.0.clone()).collect(), 1);
         let history = Tensor::cat(self.gaze_tokens.iter().map(|t| t.1.clone()).collect(), 2);
-        let v = host(self.gaze.from_tokens(Tensor::cat(glob, 1), patches, tokens, history).gaze);
+        let people = self.gaze.coverage(self.image(people, 1).images);
+        let v = host(self.gaze.from_tokens(Tensor::cat(glob, 1), patches, tokens, history, people).gaze);
         [v[0], v[1]]
     }
 
     /// `MotionPlanner::forward` from the cached global tokens of the window (the newest step is
-    /// already in the ring) and the current frame's and mask's patches.
-    fn planner_forward(&self, frame_patches: Tensor<3>, mask_patches: Tensor<3>) -> Vec<[f32; 2]> {
+    /// already in the ring), the current frame's and mask's patches and the current mask.
+    fn planner_forward(&self, frame_patches: Tensor<3>, mask_patches: Tensor<3>, mask: &[f32]) -> Vec<[f32; 2]> {
         let m = &self.planner;
-        let d = frame_patches.dims()[2];
         let fg = Tensor::cat(self.tokens.iter().map(|s| s.plan_frame.clone()).collect(), 1);
         let mg = Tensor::cat(self.tokens.iter().map(|s| s.plan_mask.clone()).collect(), 1);
-        let emb = m.modality.val();
-        let e0 = emb.clone().slice([0..1, 0..d]).unsqueeze::<3>();
-        let e1 = emb.slice([1..2, 0..d]).unsqueeze::<3>();
-        let ft = Tensor::cat(vec![fg, frame_patches], 1) + self.pos_plan.clone() + e0;
-        let mt = Tensor::cat(vec![mg, mask_patches], 1) + self.pos_plan.clone() + e1;
-        let seq = Tensor::cat(vec![m.readout.val(), ft, mt], 1);
-        let out = m.encoder.forward(seq);
-        let hdn = out.hidden.slice([0..1, 0..1, 0..d]).reshape([1, d]);
-        let wp = waypoints_from_deltas(m.head.forward(hdn), self.future).reshape([1, 2 * self.future]);
+        let coverage = m.coverage(self.image(mask, 1).images);
+        let wp = m.from_tokens(fg, frame_patches, mg, mask_patches, coverage).waypoints.reshape([1, 2 * self.future]);
         host(wp).chunks(2).map(|c| [c[0], c[1]]).collect()
     }
 
@@ -293,9 +288,11 @@ impl Pipeline {
         let gaze = frames.as_ref().map(|f| {
             let hm: Vec<f32> = self.past_gaze.iter().flat_map(|&g| heatmap(g, self.input, self.sigma)).collect();
             let heatmaps = Tensor::<4>::from_data(TensorData::new(hm, [1, self.past, h, w]), &self.device);
-            let v = host(self.gaze.forward(&GazeInput { frames: f.clone(), heatmaps }).gaze);
-            [v[0], v[1]]
+            let people = Tensor::<4>::from_data(TensorData::new(self.people(instances)?, [1, 1, h, w]), &self.device);
+            let v = host(self.gaze.forward(&GazeInput { frames: f.clone(), heatmaps, people }).gaze);
+            anyhow::Ok([v[0], v[1]])
         });
+        let gaze = gaze.transpose()?;
         let (salient, mask) = self.saliency(instances, gaze)?;
         self.raw.back_mut().expect("pushed").mask = mask.clone();
         let waypoints = frames.map(|f| {

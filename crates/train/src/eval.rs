@@ -236,3 +236,47 @@ fn predict_gaze(d: &Data, g: &GazePredictor, mode: EvalMode, dev: &Device) -> Ve
     }
     pred
 }
+
+/// ADE of the **mean training future** on a run's held-out recordings: the constant guess that
+/// ignores every input. A planner that does not beat it has learned nothing from its frames
+/// (the speed of the walker dominates the waypoints: most of this guess's error is forward).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MeanFutureReference {
+    /// The k mean training waypoints (forward, left), m.
+    pub waypoints: Vec<P2>,
+    /// Its ADE on the held-out samples, m.
+    pub ade: f64,
+    /// Its ADE per scenario (null where the test split has none).
+    pub ade_by_scenario: BTreeMap<String, Option<f64>>,
+    /// Held-out samples.
+    pub samples: usize,
+}
+
+/// [`MeanFutureReference`] of the run in `run` on `data` (samples are cut exactly as for
+/// training; no frame is decoded).
+pub fn mean_future_reference(run: &Path, data: &Path) -> anyhow::Result<MeanFutureReference> {
+    use gazenav_data::samples::{cut_samples, SampleConfig};
+    use gazenav_data::sync::{synchronise, SyncConfig};
+    let run = RunDir::open(run)?;
+    let p = run.config.model_preset()?;
+    let split = run.split()?;
+    let sc = SampleConfig { past: p.past, future: p.future, stride: 1, require_gaze: false };
+    let (mut train, mut test) = (vec![], vec![]);
+    for rec in gazenav_data::open_dataset(data)? {
+        let id = &rec.meta.id;
+        let side = if split.train.contains(id) { &mut train } else if split.test.contains(id) { &mut test } else { continue };
+        side.extend(cut_samples(id, rec.meta.scenario, &synchronise(&rec, &SyncConfig::default())?, &sc));
+    }
+    anyhow::ensure!(!train.is_empty() && !test.is_empty(), "no training or no test samples in {}", data.display());
+    let mut mean = vec![[0.0; 2]; p.future];
+    for s in &train {
+        for (m, f) in mean.iter_mut().zip(&s.future) {
+            m[0] += f[0] / train.len() as f64;
+            m[1] += f[1] / train.len() as f64;
+        }
+    }
+    let total = test.iter().map(|s| ade(&mean, &s.future)).sum::<f64>() / test.len() as f64;
+    let by = crate::metrics::ade_by_scenario(test.iter().map(|s| (s.scenario, mean.as_slice(), s.future.as_slice())));
+    let ade_by_scenario = Scenario::GAZENAV.iter().map(|sc| (sc.name().to_string(), by.get(sc.name()).copied())).collect();
+    Ok(MeanFutureReference { ade: total, waypoints: mean, ade_by_scenario, samples: test.len() })
+}

@@ -30,4 +30,4 @@ pub use clip::clip_grad_norm;
 pub use saliency::{Saliency, SaliencyMatcher, DEFAULT_TAU};
 pub use schedule::WarmupCosine;
 pub use run::{train, ModelKind, RunDir, TrainConfig};
-pub use eval::{evaluate, EvalMode, EvalResult};
+pub use eval::{evaluate, mean_future_reference, EvalMode, EvalResult, MeanFutureReference};

@@ -19,7 +19,7 @@ fn batch_recorded(data: &Data, windows: &[Window], needs: Needs, future: usize, 
 
 /// The Gaze Predictor's input from a batch.
 pub fn gaze_input(b: &Batch) -> GazeInput {
-    GazeInput { frames: b.frames.clone(), heatmaps: b.heatmaps.clone().expect("batch with heatmaps") }
+    GazeInput { frames: b.frames.clone(), heatmaps: b.heatmaps.clone().expect("batch with heatmaps"), people: b.people.clone().expect("batch with pedestrian masks") }
 }
 
 /// The planner's input from a batch.

@@ -9,7 +9,7 @@ use gazenav_models::{GazePredictor, ModelPreset, MotionPlanner};
 use gazenav_train::run::load_module;
 use gazenav_train::trainer::{weights, EpochLog, Progress, Quiet};
 use gazenav_train::RunDir;
-use gazenav_train::{evaluate, train, EvalMode, ModelKind, TrainConfig};
+use gazenav_train::{evaluate, mean_future_reference, train, EvalMode, ModelKind, TrainConfig};
 use std::path::Path;
 
 /// Two 8-s following recordings at 160×120: one to train on (≈ 33 samples), one held out.
@@ -97,5 +97,11 @@ fn resume_equals_uninterrupted_and_eval_is_finite() {
         assert!(r.ade.is_finite() && r.fde.is_finite() && r.frechet.is_finite() && r.cos_sim.is_finite());
         assert!(r.gaze_mae_px.unwrap().is_finite() && r.saliency_f1.unwrap().is_finite());
         assert_eq!(r.mode, mode);
+        // The constant mean-future guess is scored on the very same held-out samples.
+        let m = mean_future_reference(&a, &data).unwrap();
+        assert_eq!(m.samples, r.samples);
+        assert!(m.ade.is_finite() && m.ade > 0.0 && m.waypoints.len() == 2);
+        // Walking forward: the mean future is ahead, the second waypoint further than the first.
+        assert!(m.waypoints[0][0] > 0.0 && m.waypoints[1][0] > m.waypoints[0][0], "{:?}", m.waypoints);
     }
 }
