@@ -166,7 +166,7 @@ fn profile(body: &Body, z: f64) -> Option<(f64, f64, [f32; 3])> {
                 z if z < 4.2 => Some((0.16, 0.0, [0.25, 0.27, 0.26])),
                 _ => None,
             },
-            ObstacleKind::Bollard => (z < 0.9).then(|| (0.12, 0.0, if z > 0.7 && z < 0.78 { [0.8, 0.8, 0.75] } else { [0.22, 0.22, 0.24] })),
+            ObstacleKind::Bollard => (z < 0.9).then_some((0.12, 0.0, if z > 0.7 && z < 0.78 { [0.8, 0.8, 0.75] } else { [0.22, 0.22, 0.24] })),
             ObstacleKind::Tree => match z {
                 z if z < 2.2 => Some((0.15, 0.0, [0.32, 0.24, 0.16])),
                 z if z < 5.5 => {

@@ -88,7 +88,9 @@ fn wrap(a: f64) -> f64 {
 }
 
 /// A frame's instances decoded for point queries: (track id, mask, velocity).
-type FrameMasks = Vec<(Option<u32>, Rle, Option<[f64; 2]>)>;
+/// One instance of a frame: track id, mask, image-plane velocity.
+type MaskEntry = (Option<u32>, Rle, Option<[f64; 2]>);
+type FrameMasks = Vec<MaskEntry>;
 
 fn load_masks(rec: &Recording, frames: &[FrameStamp]) -> anyhow::Result<Vec<FrameMasks>> {
     let mut out: Vec<FrameMasks> = vec![Vec::new(); frames.len()];
@@ -100,7 +102,7 @@ fn load_masks(rec: &Recording, frames: &[FrameStamp]) -> anyhow::Result<Vec<Fram
     Ok(out)
 }
 
-fn hit(masks: &FrameMasks, p: (f64, f64)) -> Option<&(Option<u32>, Rle, Option<[f64; 2]>)> {
+fn hit(masks: &FrameMasks, p: (f64, f64)) -> Option<&MaskEntry> {
     if p.0 < 0.0 || p.1 < 0.0 {
         return None;
     }

@@ -156,7 +156,7 @@ impl World {
     fn physics_step(&mut self, t: f64) {
         let dt = 1.0 / self.cfg.physics_hz;
         let control_every = (self.cfg.physics_hz / self.cfg.control_hz).round().max(1.0) as u64;
-        if self.steps % control_every == 0 {
+        if self.steps.is_multiple_of(control_every) {
             let obs = Observation {
                 t,
                 ego: self.ego,
@@ -167,7 +167,7 @@ impl World {
             self.command = self.controller.command(&obs);
             self.interests = self.controller.interests();
         }
-        if self.steps % 10 == 0 {
+        if self.steps.is_multiple_of(10) {
             let ego = self.ego_body();
             self.crowd.turnover(&self.scene, &ego, self.heading_x, self.window_speed);
         }
@@ -245,7 +245,7 @@ impl World {
         let t_ns = self.t_ns();
         let t = t_ns as f64 * 1e-9;
         let every = (GAZE_HZ as f64 / self.cfg.physics_hz).round().max(1.0) as u64;
-        if self.tick % every == 0 {
+        if self.tick.is_multiple_of(every) {
             self.physics_step(t);
         }
         let dt = 1.0 / GAZE_HZ as f64;

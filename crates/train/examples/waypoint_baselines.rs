@@ -7,6 +7,9 @@
 
 use gazenav_train::metrics::{ade, ade_by_scenario, P2};
 
+/// A held-out sample's scenario, a guess and the truth.
+type Scored = (gazenav_data::Scenario, Vec<P2>, Vec<P2>);
+
 fn main() -> anyhow::Result<()> {
     let mut args = std::env::args().skip(1);
     let (data, run) = (args.next().expect("usage: waypoint_baselines DATASET RUN"), args.next().expect("RUN"));
@@ -17,7 +20,7 @@ fn main() -> anyhow::Result<()> {
     let reference = gazenav_train::mean_future_reference(std::path::Path::new(&run), std::path::Path::new(&data))?;
     let mean = [reference.waypoints[0], reference.waypoints[1]];
     let n = train.len();
-    let mut rows: Vec<(&str, Vec<(gazenav_data::Scenario, Vec<P2>, Vec<P2>)>)> = vec![("mean training future", vec![]), ("constant velocity (odometry)", vec![]), ("constant forward speed (odometry)", vec![]), ("mean, forward error only", vec![]), ("mean, lateral error only", vec![])];
+    let mut rows: Vec<(&str, Vec<Scored>)> = vec![("mean training future", vec![]), ("constant velocity (odometry)", vec![]), ("constant forward speed (odometry)", vec![]), ("mean, forward error only", vec![]), ("mean, lateral error only", vec![])];
     for r in d.recs.iter().filter(|r| test.contains(&r.id)) {
         for s in &r.samples {
             let t = s.step;
