@@ -271,7 +271,7 @@ class MotionPlanner(nn.Module):
         self.readout = token(p.d)
         self.saliency_tag = token(p.d)
         self.encoder = Encoder(p)
-        self.head = Mlp([p.d, 256, 128, 64, 32, 2 * FUTURE])
+        self.head = Mlp([(PAST + 2) * p.d, 256, 128, 64, 32, 2 * FUTURE])
         self.register_buffer("pos", sinusoidal(PAST + 1 + p.patches, p.d), persistent=False)
 
     def coverage(self, masks):
@@ -284,7 +284,7 @@ class MotionPlanner(nn.Module):
         mt = torch.cat([mg, mp], 1) + self.pos + self.modality[1]
         out, w = self.encoder(torch.cat([self.readout.expand(b, 1, d), ft, mt], 1))
         att = attention_map(w, 0, 1 + steps, fp.shape[1])
-        return self.head(out[:, 0]).reshape(b, FUTURE, 2).cumsum(1), att
+        return self.head(out[:, :1 + steps].flatten(1)).reshape(b, FUTURE, 2).cumsum(1), att
 
     def forward(self, fb, mb):
         fg, fp = self.frames(*fb)

@@ -5,8 +5,11 @@
 //! (one d-vector per modality) and fixed sinusoidal positions (per modality) are added; the
 //! tokens are concatenated after a learned readout token:
 //! `[readout, frames: T+1 global + h·w patches, masks: T+1 global + h·w patches]`;
-//! one Transformer; an MLP on the readout gives k displacements, summed into k waypoints
-//! (x forward, y left, metres, in the walker's frame at t).
+//! one Transformer; ViNT's MLP decoder on the readout's output **and the T+1 frame tokens'
+//! outputs, flattened** (ViNT's own decoder input, so the planner keeps what ViNT reads the
+//! walker's speed from) gives k displacements, summed into k waypoints (x forward, y left,
+//! metres, in the walker's frame at t). With the readout alone the planner was 22 % worse than
+//! ViNT in Overtaking, the fastest scenario, whatever its masks (docs/train.md).
 //!
 //! `A_act` is the readout's last-layer attention over the current **frame's** patch tokens — the
 //! same keys and grid as the Gaze Predictor's `A_gaze` (see [`crate::attention`]). The mask's
@@ -62,7 +65,8 @@ pub struct MotionPlanner {
     pub grid: [usize; 2],
     /// The Transformer.
     pub encoder: Encoder,
-    /// ViNT's MLP decoder widths `d → 256 → 128 → 64 → 32 → 2k`.
+    /// ViNT's MLP decoder widths `(T+2)·d → 256 → 128 → 64 → 32 → 2k` (readout, then the T+1
+    /// frame tokens).
     pub head: Mlp,
     /// k.
     pub future: usize,
@@ -80,7 +84,7 @@ impl MotionPlanner {
             saliency_tag: learned_token(d, device),
             grid: p.grid(),
             encoder: p.transformer.init(device),
-            head: Mlp::new(&[d, 256, 128, 64, 32, 2 * p.future], device),
+            head: Mlp::new(&[(p.past + 2) * d, 256, 128, 64, 32, 2 * p.future], device),
             future: p.future,
         }
     }
@@ -116,7 +120,8 @@ impl MotionPlanner {
         let out = self.encoder.forward(seq);
         let (r, patches) = readout_and_patches(steps, n);
         let attention = attention_map(out.attention, r, patches);
-        let h = out.hidden.slice([0..b, 0..1, 0..d]).reshape([b, d]);
+        // Readout and the frames' global tokens (sequence positions 0 … T+1), flattened as ViNT.
+        let h = out.hidden.slice([0..b, 0..1 + steps, 0..d]).reshape([b, (1 + steps) * d]);
         PlannerOutput { waypoints: waypoints_from_deltas(self.head.forward(h), self.future), attention }
     }
 }
