@@ -172,17 +172,13 @@ fn train_and_compare(a: &DemoArgs, dataset: &Path) -> anyhow::Result<String> {
     gazenav_train::train(&g2n, g2n_resume, &mut gazenav_train::trainer::Bar::default())?;
     let g2n_secs = t0.elapsed().as_secs_f64();
     let status = child.wait()?;
-    let waited = t0.elapsed().as_secs_f64();
     if !status.success() {
         let text = std::fs::read_to_string(&log_path).unwrap_or_default();
         let tail: Vec<&str> = text.lines().rev().take(5).collect::<Vec<_>>().into_iter().rev().collect();
         anyhow::bail!("ViNT training failed ({status}); last lines of {}:\n{}", log_path.display(), tail.join("\n"));
     }
     // ViNT's own training time is the sum of its logged epochs (it usually ends first).
-    let vint_secs: f64 = std::fs::read(vint.out.join("log.json"))
-        .ok()
-        .and_then(|b| serde_json::from_slice::<Vec<serde_json::Value>>(&b).ok())
-        .map_or(waited, |l| l.iter().filter_map(|e| e["secs"].as_f64()).sum());
+    let vint_secs: f64 = gazenav_train::RunDir::open(&vint.out)?.log().iter().map(|e| e.secs).sum();
     eprintln!("trained: ViNT {vint_secs:.0} s of epochs, Gaze2Nav {g2n_secs:.0} s, side by side; evaluating");
     let secs = [("vint", vint_secs), ("gaze2nav", g2n_secs)];
     let mut rows: Vec<gazenav_train::EvalResult> = vec![gazenav_train::evaluate(&vint.out, dataset, EvalMode::Deployment)?];

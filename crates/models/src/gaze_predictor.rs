@@ -95,11 +95,9 @@ pub fn history_features(heatmaps: Tensor<4>, grid: [usize; 2]) -> Tensor<3> {
     let (_, oy) = grid_cells(h, gh);
     let offx = Tensor::<1>::from_floats(ox.as_slice(), &dev).reshape([1, 1, 1, w]);
     let offy = Tensor::<1>::from_floats(oy.as_slice(), &dev).reshape([1, 1, h, 1]);
-    let m = grid_pool(p.clone(), grid, false);
-    let mx = grid_pool(p.clone() * offx, grid, false);
-    let my = grid_pool(p * offy, grid, false);
-    // [B, T, 3, gh, gw] → [B, gh·gw, T·3]
-    Tensor::stack::<5>(vec![m, mx, my], 2).reshape([b, t * 3, gh * gw]).swap_dims(1, 2)
+    // (m, m·dx, m·dy) per pixel, step-major `[B, T·3, H, W]`, pooled into cells in one pass.
+    let per_pixel = Tensor::stack::<5>(vec![p.clone(), p.clone() * offx, p * offy], 2).reshape([b, t * 3, h, w]);
+    grid_pool(per_pixel, grid, false).reshape([b, t * 3, gh * gw]).swap_dims(1, 2)
 }
 
 /// Normalised centres `[h·w, 2]` (x, y) of a `grid`'s cells, row-major.

@@ -159,13 +159,7 @@ pub(crate) fn people_mask(fi: &FrameInstances, camera: (u32, u32), input: [usize
     let (w, h) = camera;
     let mut union = vec![false; w as usize * h as usize];
     for inst in &fi.instances {
-        let rle = gazenav_data::Rle::from_json(&inst.mask)?;
-        if (rle.width, rle.height) != (w, h) {
-            return Err(format!("mask is {}×{}, the camera is {w}×{h}", rle.width, rle.height));
-        }
-        for (u, v) in union.iter_mut().zip(rle.decode()) {
-            *u |= v;
-        }
+        crate::saliency::union_into(&mut union, &crate::saliency::instance_mask(inst, camera)?);
     }
     Ok(resize_mask(&union, w as usize, h as usize, input))
 }

@@ -175,6 +175,11 @@ impl RunDir {
         Ok(serde_json::from_slice(&std::fs::read(&p).with_context(|| format!("reading {}", p.display()))?)?)
     }
 
+    /// The per-epoch logs of every phase so far (`log.json`; empty when there is none yet).
+    pub fn log(&self) -> Vec<EpochLog> {
+        read_log(&self.path)
+    }
+
     /// Path of a saved model.
     pub fn model_path(&self, name: &str) -> PathBuf {
         self.path.join("model").join(format!("{name}.bpk"))
@@ -286,12 +291,16 @@ pub fn train(cfg: &TrainConfig, resume: bool, progress: &mut dyn Progress) -> an
 
 /// Adds a phase's epoch logs to `log.json` (replacing entries of the same phase and epoch).
 fn append_log(out: &Path, log: &[EpochLog]) -> anyhow::Result<()> {
-    let lp = out.join("log.json");
-    let mut all: Vec<EpochLog> = std::fs::read(&lp).ok().and_then(|b| serde_json::from_slice(&b).ok()).unwrap_or_default();
+    let mut all = read_log(out);
     all.retain(|l| !log.iter().any(|n| n.phase == l.phase && n.epoch == l.epoch));
     all.extend(log.iter().cloned());
     all.sort_by_key(|l| (l.phase, l.epoch));
-    write_atomic(&lp, &serde_json::to_vec_pretty(&all)?)
+    write_atomic(&out.join("log.json"), &serde_json::to_vec_pretty(&all)?)
+}
+
+/// `log.json` of the run folder `out` (empty when absent or unreadable).
+fn read_log(out: &Path) -> Vec<EpochLog> {
+    std::fs::read(out.join("log.json")).ok().and_then(|b| serde_json::from_slice(&b).ok()).unwrap_or_default()
 }
 
 /// Loads a module of a run on `dev`.

@@ -19,7 +19,7 @@
 //!   detection (`track_id = None`) hit by gaze enters `M_t` but has no id and no memory.
 //! - No gaze (blink, lost track) is no hit; memory still applies.
 
-use gazenav_data::{FrameInstances, Rle};
+use gazenav_data::{FrameInstances, Instance, Rle};
 use std::collections::{BTreeMap, BTreeSet};
 
 /// The default memory window τ in steps (see the module docs).
@@ -75,10 +75,7 @@ impl SaliencyMatcher {
         let mut ids = BTreeSet::new();
         let mut mask = vec![false; w as usize * h as usize];
         for inst in &frame.instances {
-            let rle = Rle::from_json(&inst.mask)?;
-            if (rle.width, rle.height) != (w, h) {
-                return Err(format!("mask is {}×{}, matcher expects {w}×{h}", rle.width, rle.height));
-            }
+            let rle = instance_mask(inst, self.size)?;
             // Rule 1 only for gaze inside the image (a clamped off-image point is no hit).
             let hit = gaze.is_some_and(|g| (0.0..1.0).contains(&g[0]) && (0.0..1.0).contains(&g[1]))
                 && px.is_some_and(|(x, y)| rle.contains(x, y));
@@ -92,9 +89,7 @@ impl SaliencyMatcher {
                 if let Some(id) = inst.track_id {
                     ids.insert(id);
                 }
-                for (m, v) in mask.iter_mut().zip(rle.decode()) {
-                    *m |= v;
-                }
+                union_into(&mut mask, &rle);
             }
         }
         // Hits older than τ can never count again.
@@ -104,10 +99,25 @@ impl SaliencyMatcher {
     }
 }
 
+/// An instance's mask, checked to be of the camera size `(width, height)`.
+pub(crate) fn instance_mask(inst: &Instance, (w, h): (u32, u32)) -> Result<Rle, String> {
+    let rle = Rle::from_json(&inst.mask)?;
+    if (rle.width, rle.height) != (w, h) {
+        return Err(format!("mask is {}×{}, expected the camera's {w}×{h}", rle.width, rle.height));
+    }
+    Ok(rle)
+}
+
+/// ORs `rle` into the same-size row-major `mask`.
+pub(crate) fn union_into(mask: &mut [bool], rle: &Rle) {
+    for (m, v) in mask.iter_mut().zip(rle.decode()) {
+        *m |= v;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use gazenav_data::Instance;
 
     const W: u32 = 8;
     const H: u32 = 6;
