@@ -125,7 +125,7 @@ fn main() -> anyhow::Result<()> {
         }
         return Ok(());
     }
-    let fc = FitConfig { epochs, batch_size: 64, lr, weight_decay: 0.01, clip: 1.0, run_len: 8, seed: 0, max_batches: None };
+    let fc = FitConfig { epochs, batch_size: 64, lr, weight_decay: 0.01, clip: 1.0, run_len: 8, seed: 0, max_batches: None, span: None };
     let task = Ablated(GazeTask { alpha: 0.0, partner: None, future: p.future }, inputs);
     let (m, st) = fit(&task, m, &d, &trw, &fc, 1, "gaze", &out.join("ckpt"), false, &dev, &mut Bar::default())?;
     let m = m.valid();

@@ -6,9 +6,18 @@
 //! 0. the Motion Planner with β = 0 (no partner yet) → `model/planner_beta0.bpk`;
 //! 1. the Gaze Predictor with α against the **frozen** phase-0 planner's `A_act`
 //!    → `model/gaze.bpk`;
-//! 2. the Motion Planner again, from the phase-0 weights (fresh optimiser and schedule), with β
-//!    against the frozen phase-1 predictor's `A_gaze` → `model/planner.bpk`. Skipped when β = 0
-//!    (then `planner.bpk` is the phase-0 planner).
+//! 2. the Motion Planner again, from the phase-0 weights **and AdamW state**, with β against the
+//!    frozen phase-1 predictor's `A_gaze` → `model/planner.bpk` (with β = 0 it continues without
+//!    a partner).
+//!
+//! Phases 0 and 2 are one optimisation of the planner: a single warm-up + cosine schedule over
+//! their `2 · epochs` epochs, phase 2 taking its second half, with the optimiser's moments
+//! carried across (`model/planner_beta0.optim.bpk`), and the batch order and dropout streams of
+//! phase 0's epochs `1 … 2·epochs` — which are ViNT's. So the planner is optimised exactly as
+//! ViNT is over the same number of epochs, on the same batches in the same order, and differs
+//! from it only by its architecture, its inputs and β's term (a paired comparison). Why:
+//! with a fresh optimiser and a second warm-up back to the peak rate, phase 2 sometimes undid
+//! phase 0 (seed 2: following ADE 0.093 → 0.130 m; docs/train.md).
 //!
 //! The planner trains on saliency masks from Semantic Saliency Matching with the **recorded**
 //! gaze (teacher forcing: the best available saliency, and it decouples the planner from the
@@ -22,7 +31,7 @@ use crate::batch::Window;
 use crate::dataset::{load, Data};
 use crate::saliency::DEFAULT_TAU;
 use crate::tasks::{GazeTask, PlannerTask, VintTask};
-use crate::trainer::{fit, load_model, save_model_atomic, write_atomic, EpochLog, FitConfig, Progress};
+use crate::trainer::{fit, load_model, save_model_atomic, write_atomic, EpochLog, FitConfig, Progress, ScheduleSpan};
 use anyhow::Context;
 use burn::module::Module;
 use burn::tensor::Device;
@@ -132,7 +141,7 @@ impl TrainConfig {
     }
 
     fn fit(&self) -> FitConfig {
-        FitConfig { epochs: self.epochs, batch_size: self.batch_size, lr: self.lr, weight_decay: 0.01, clip: 1.0, run_len: self.run_len, seed: self.seed, max_batches: self.max_batches }
+        FitConfig { epochs: self.epochs, batch_size: self.batch_size, lr: self.lr, weight_decay: 0.01, clip: 1.0, run_len: self.run_len, seed: self.seed, max_batches: self.max_batches, span: None }
     }
 
     /// Whether `other` (a saved config) describes the same training (for `--resume`): equal but
@@ -252,12 +261,17 @@ pub fn train(cfg: &TrainConfig, resume: bool, progress: &mut dyn Progress) -> an
             // a resumed one start each phase from identical modules (an in-memory clone would
             // share Burn's training flags with the frozen partner made from it).
             let fresh_planner = |path: &Path| load_model(MotionPlanner::new(&p, &dev), path);
-            // Phase 0: planner, β = 0.
+            // Phase 0: planner, β = 0: the first half of the planner's schedule.
             let p0 = run.model_path("planner_beta0");
-            if !(resume && p0.exists()) {
+            let optim0 = out.join("model").join("planner_beta0.optim.bpk");
+            let half = |start_epoch: usize, load_optim: Option<PathBuf>, save_optim: Option<PathBuf>| FitConfig {
+                span: Some(ScheduleSpan { total_epochs: 2 * cfg.epochs, start_epoch, streams_of_phase: 0, load_optim, save_optim }),
+                ..fc.clone()
+            };
+            if !(resume && p0.exists() && optim0.exists()) {
                 let task = PlannerTask { beta: 0.0, partner: None, future: p.future };
                 let m = init(&dev, cfg.seed, 0, |d| MotionPlanner::new(&p, d));
-                let (m, st) = fit(&task, m, &data, &train_w, &fc, 0, "planner(β=0)", &ckpt, resume, &dev, progress)?;
+                let (m, st) = fit(&task, m, &data, &train_w, &half(0, None, Some(optim0.clone())), 0, "planner(β=0)", &ckpt, resume, &dev, progress)?;
                 save_model_atomic(&m, &p0)?;
                 append_log(out, &st.history)?;
             }
@@ -270,19 +284,16 @@ pub fn train(cfg: &TrainConfig, resume: bool, progress: &mut dyn Progress) -> an
                 save_model_atomic(&m, &pg)?;
                 append_log(out, &st.history)?;
             }
-            // Phase 2: planner with β against the frozen predictor, from the phase-0 weights.
+            // Phase 2: the planner's second half, with β against the frozen predictor.
             let pp = run.model_path("planner");
             if !(resume && pp.exists()) {
                 let planner0 = fresh_planner(&p0)?;
-                if cfg.beta > 0.0 {
-                    let gaze = load_model(GazePredictor::new(&p, &dev), &pg)?.freeze();
-                    let task = PlannerTask { beta: cfg.beta, partner: Some(gaze), future: p.future };
-                    let (m, st) = fit(&task, planner0, &data, &train_w, &fc, 2, "planner(β)", &ckpt, resume, &dev, progress)?;
-                    save_model_atomic(&m, &pp)?;
-                    append_log(out, &st.history)?;
-                } else {
-                    save_model_atomic(&planner0, &pp)?;
-                }
+                let partner = if cfg.beta > 0.0 { Some(load_model(GazePredictor::new(&p, &dev), &pg)?.freeze()) } else { None };
+                let task = PlannerTask { beta: cfg.beta, partner, future: p.future };
+                let label = if cfg.beta > 0.0 { "planner(β)" } else { "planner(β=0)" };
+                let (m, st) = fit(&task, planner0, &data, &train_w, &half(cfg.epochs, Some(optim0.clone()), None), 2, label, &ckpt, resume, &dev, progress)?;
+                save_model_atomic(&m, &pp)?;
+                append_log(out, &st.history)?;
             }
         }
     }

@@ -11,7 +11,8 @@
 //!
 //! # Determinism and `--resume`
 //! The parameter initialisation is seeded by the run seed and the phase; each epoch re-seeds the
-//! device RNG (dropout, stochastic depth) and the order's ChaCha stream from (seed, phase, epoch).
+//! device RNG (dropout, stochastic depth) and the order's ChaCha stream from (seed, phase, epoch)
+//! (a phase that continues another's schedule, [`ScheduleSpan`], continues its streams too).
 //! That pair *is* the RNG state: a checkpoint stores the seed, phase, epoch and step, the weights
 //! and the optimiser state, so a resumed run replays exactly the epochs an uninterrupted run
 //! would. Burn's CPU kernels are deterministic for a fixed thread count.
@@ -70,6 +71,30 @@ pub struct FitConfig {
     pub seed: u64,
     /// Stop each epoch after this many batches (tests, quick runs); None = all.
     pub max_batches: Option<usize>,
+    /// Where this phase sits in a learning-rate schedule shared with an earlier phase of the
+    /// same model (Gaze2Nav's two planner phases); `None`: the schedule spans this phase alone.
+    pub span: Option<ScheduleSpan>,
+}
+
+/// A phase's place in a warm-up + cosine schedule that spans several phases of one model, and
+/// the AdamW state carried between them, so that the phases together optimise exactly as one
+/// uninterrupted run would (the trainer skips only the phases of *other* models in between).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ScheduleSpan {
+    /// Epochs of the whole schedule (all phases of the model).
+    pub total_epochs: usize,
+    /// Epochs of the schedule taken by the earlier phases.
+    pub start_epoch: usize,
+    /// The phase whose RNG streams (batch order, dropout) this one continues: epoch `e` of this
+    /// phase draws the streams of epoch `start_epoch + e` of that phase. With 0, Gaze2Nav's
+    /// planner sees exactly the batches, in the same order, that ViNT (phase 0) sees over the
+    /// same epochs: a paired comparison (common random numbers), so the two models differ by
+    /// their architecture and inputs, not by which samples came last.
+    pub streams_of_phase: usize,
+    /// AdamW state to start from (written by the previous phase's `save_optim`).
+    pub load_optim: Option<PathBuf>,
+    /// Where to save the final AdamW state (atomically) for the next phase.
+    pub save_optim: Option<PathBuf>,
 }
 
 /// One epoch's log.
@@ -273,6 +298,9 @@ pub fn fit<T: Task>(
     progress: &mut dyn Progress,
 ) -> anyhow::Result<(T::Model, FitState)> {
     let mut optim = adamw(cfg).init();
+    if let Some(p) = cfg.span.as_ref().and_then(|s| s.load_optim.as_ref()) {
+        optim = optim.load(p).map_err(|e| anyhow::anyhow!("loading optimiser state {}: {e}", p.display()))?;
+    }
     let mut st = FitState { phase, rng_seed: cfg.seed, ..Default::default() };
     if resume {
         if let Some((ck, saved)) = latest_checkpoint(ckpt_dir, phase)? {
@@ -281,12 +309,17 @@ pub fn fit<T: Task>(
             st = saved;
         }
     }
-    let sched = WarmupCosine::paper(cfg.lr, cfg.epochs, steps_per_epoch(train, cfg));
+    let spe = steps_per_epoch(train, cfg);
+    let (sched, offset) = match &cfg.span {
+        Some(s) => (WarmupCosine::paper(cfg.lr, s.total_epochs, spe), s.start_epoch * spe),
+        None => (WarmupCosine::paper(cfg.lr, cfg.epochs, spe), 0),
+    };
     while st.epoch < cfg.epochs {
         let epoch = st.epoch + 1;
         let t0 = Instant::now();
-        device.seed(stream_seed(cfg.seed, phase, epoch));
-        let batches = epoch_batches(train, cfg, phase, epoch);
+        let (sp, se) = cfg.span.as_ref().map_or((phase, epoch), |s| (s.streams_of_phase, s.start_epoch + epoch));
+        device.seed(stream_seed(cfg.seed, sp, se));
+        let batches = epoch_batches(train, cfg, sp, se);
         progress.epoch_start(label, epoch, cfg.epochs, batches.len());
         let (mut sl, mut stk, mut skl) = (0.0, 0.0, 0.0);
         for (n, b) in batches.iter().enumerate() {
@@ -301,7 +334,7 @@ pub fn fit<T: Task>(
             // input); clipping would then scale every gradient to zero and training would stall
             // silently.
             anyhow::ensure!(norm.is_finite(), "{label}: gradient norm is {norm} at epoch {epoch}, batch {n} (loss {l})");
-            model = optim.step(sched.lr_at(st.step), model, grads);
+            model = optim.step(sched.lr_at(offset + st.step), model, grads);
             st.step += 1;
             sl += l;
             stk += tk;
@@ -318,6 +351,11 @@ pub fn fit<T: Task>(
         if progress.stop() {
             anyhow::bail!("{label}: stopped after epoch {epoch} (checkpoint written)");
         }
+    }
+    if let Some(p) = cfg.span.as_ref().and_then(|s| s.save_optim.as_ref()) {
+        let tmp = p.with_extension("tmp");
+        optim.save(&tmp).map_err(|e| anyhow::anyhow!("saving optimiser state {}: {e}", tmp.display()))?;
+        std::fs::rename(&tmp, p).with_context(|| format!("renaming to {}", p.display()))?;
     }
     Ok((model, st))
 }

@@ -105,3 +105,38 @@ fn resume_equals_uninterrupted_and_eval_is_finite() {
         assert!(m.waypoints[0][0] > 0.0 && m.waypoints[1][0] > m.waypoints[0][0], "{:?}", m.waypoints);
     }
 }
+
+/// Gaze2Nav's two planner phases are one optimisation: phase 2 starts from the planner and the
+/// AdamW moments that phase 0 saved. A step after reloading both from their files must equal the
+/// step the uninterrupted optimiser takes (parameter ids and moments survive Burnpack), and must
+/// differ from a step with a fresh optimiser (else this test could not fail).
+#[test]
+fn optimiser_state_carries_across_phases_through_files() {
+    use burn::nn::{Linear, LinearConfig};
+    use burn::optim::{AdamWConfig, GradientsParams, ModuleOptimizer};
+    use burn::tensor::{Distribution, Tensor};
+    use gazenav_train::trainer::{load_model, save_model};
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let tmp = tempfile::tempdir().unwrap();
+    let dev = Device::flex().autodiff();
+    dev.seed(11);
+    let x = Tensor::<2>::random([8, 3], Distribution::Normal(0.0, 1.0), &dev);
+    let step = |o: &mut ModuleOptimizer, m: Linear| {
+        let l = m.forward(x.clone()).powi_scalar(2).mean();
+        let g = GradientsParams::from_grads(l.backward(), &m);
+        o.step(1e-2, m, g)
+    };
+    let mut o = AdamWConfig::new().init();
+    let mut m = LinearConfig::new(3, 2).init(&dev);
+    for _ in 0..3 {
+        m = step(&mut o, m);
+    }
+    save_model(&m, &tmp.path().join("m.bpk")).unwrap();
+    o.save(tmp.path().join("o.bpk")).unwrap();
+    let uninterrupted = weights(&step(&mut o, m.clone()));
+    let reloaded = load_model(LinearConfig::new(3, 2).init(&dev), &tmp.path().join("m.bpk")).unwrap();
+    let mut o2 = AdamWConfig::new().init().load(tmp.path().join("o.bpk")).unwrap();
+    assert_eq!(weights(&step(&mut o2, reloaded.clone())), uninterrupted);
+    let fresh = weights(&step(&mut AdamWConfig::new().init(), reloaded));
+    assert_ne!(fresh, uninterrupted);
+}
