@@ -171,7 +171,8 @@ impl EfficientNetConfig {
                 .init(device)
         });
         let classifier = classifier.map(|mut l| {
-            l.bias = l.bias.map(|b| Param::from_tensor(Tensor::zeros(b.dims(), device)));
+            let n = l.weight.shape()[1];
+            l.bias = l.bias.map(|_| Initializer::Zeros.init([n], device));
             l
         });
         EfficientNet { stem, stages, head, dropout: DropoutConfig::new(self.dropout).init(), classifier }
@@ -226,8 +227,10 @@ impl SqueezeExcitation {
             let mut c = Conv2dConfig::new([a, b], [1, 1])
                 .with_initializer(Initializer::KaimingNormal { gain: 2f64.sqrt(), fan_out_only: true })
                 .init(device);
-            // torchvision zeroes every conv bias.
-            c.bias = c.bias.map(|p| Param::from_tensor(Tensor::zeros(p.dims(), device)));
+            // torchvision zeroes every conv bias. Lazily, as Burn's own initialisers: reading the
+            // default bias's shape would draw it from the device RNG at construction and shift
+            // the random stream of every layer built after it (docs/train.md, paired comparison).
+            c.bias = c.bias.map(|_| Initializer::Zeros.init([b], device));
             c
         };
         SqueezeExcitation { fc1: conv(channels, squeeze), fc2: conv(squeeze, channels) }

@@ -33,7 +33,7 @@ use crate::preset::ModelPreset;
 use crate::tokens::{coverage, grid_cells, grid_pool, sinusoidal, FrameBatch, FrameTokenizer, GazeCnn, Mlp};
 use burn::module::{Module, Param};
 use burn::tensor::activation::{softmax, tanh};
-use burn::tensor::{Device, Distribution, Tensor};
+use burn::tensor::{Device, Tensor};
 use std::ops::Range;
 
 /// Inputs of one batch.
@@ -115,7 +115,15 @@ pub fn readout_and_patches(steps: usize, patches: usize) -> (usize, Range<usize>
 
 /// A learned token `[1, 1, d]`, N(0, 0.02) as ViT/BERT.
 pub(crate) fn learned_token(d: usize, device: &Device) -> Param<Tensor<3>> {
-    Param::from_tensor(Tensor::<3>::random([1, 1, d], Distribution::Normal(0.0, 0.02), device))
+    learned_normal([1, 1, d], device)
+}
+
+/// A learned N(0, 0.02) parameter, initialised **lazily** on first use like every Burn layer's
+/// (`Initializer`). Why: an eager draw at construction would shift the random stream of every
+/// layer after it, so ViNT and the Motion Planner, seeded alike, would not start from the same
+/// frame-encoder weights (the paired comparison, `docs/train.md`).
+pub(crate) fn learned_normal<const D: usize>(shape: [usize; D], device: &Device) -> Param<Tensor<D>> {
+    burn::nn::Initializer::Normal { mean: 0.0, std: 0.02 }.init(shape, device)
 }
 
 impl GazePredictor {
@@ -183,6 +191,7 @@ impl GazePredictor {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use burn::tensor::Distribution;
 
     fn dev() -> Device {
         crate::device::DeviceChoice::Flex.device().unwrap()

@@ -24,11 +24,11 @@
 //! (docs/train.md).
 
 use crate::attention::{attention_map, Encoder};
-use crate::gaze_predictor::{learned_token, readout_and_patches};
+use crate::gaze_predictor::{learned_normal, learned_token, readout_and_patches};
 use crate::preset::ModelPreset;
 use crate::tokens::{coverage, sinusoidal, waypoints_from_deltas, FrameBatch, FrameTokenizer, Mlp};
 use burn::module::{Module, Param};
-use burn::tensor::{Device, Distribution, Tensor};
+use burn::tensor::{Device, Tensor};
 
 /// Inputs of one batch.
 #[derive(Debug, Clone)]
@@ -79,7 +79,7 @@ impl MotionPlanner {
         MotionPlanner {
             frames: FrameTokenizer::new(p, 3, device),
             masks: FrameTokenizer::new(p, 1, device),
-            modality: Param::from_tensor(Tensor::<2>::random([2, d], Distribution::Normal(0.0, 0.02), device)),
+            modality: learned_normal([2, d], device),
             readout: learned_token(d, device),
             saliency_tag: learned_token(d, device),
             grid: p.grid(),

@@ -140,3 +140,32 @@ fn optimiser_state_carries_across_phases_through_files() {
     let fresh = weights(&step(&mut AdamWConfig::new().init(), reloaded));
     assert_ne!(fresh, uninterrupted);
 }
+
+/// The paired comparison: seeded alike, ViNT's and the Motion Planner's frame encoders
+/// (EfficientNet and global projection) get the same initial weights — Burn initialises
+/// parameters lazily, on the first forward pass, and both models run their frame encoder first.
+#[test]
+fn vint_and_planner_frame_encoders_start_equal() {
+    use burn::tensor::{Distribution, Tensor};
+    use gazenav_models::{FrameBatch, PlannerInput, Vint};
+    use gazenav_train::trainer::stream_seed;
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let (p, dev) = (ModelPreset::tiny(), Device::flex().autodiff());
+    let steps = p.past + 1;
+    let [h, w] = p.input;
+    let images = |c: usize, seed: u64| {
+        dev.seed(seed);
+        FrameBatch::new(Tensor::<4>::random([steps, c, h, w], Distribution::Normal(0.0, 1.0), &dev), (0..steps).collect(), 1, steps)
+    };
+    let (frames, masks) = (images(3, 1), images(1, 2));
+    dev.seed(stream_seed(4, 0, 1));
+    let v = Vint::new(&p, &dev);
+    let _ = v.forward(&frames);
+    dev.seed(stream_seed(4, 0, 1));
+    let m = MotionPlanner::new(&p, &dev);
+    let _ = m.forward(&PlannerInput { frames: frames.clone(), masks });
+    assert_eq!(weights(&v.frames.net), weights(&m.frames.net));
+    assert_eq!(weights(&v.frames.global), weights(&m.frames.global));
+    // …and the rest differs (the comparison is not of one model with itself).
+    assert_ne!(weights(&v.encoder), weights(&m.encoder));
+}
