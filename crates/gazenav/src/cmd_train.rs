@@ -62,6 +62,11 @@ pub struct TrainArgs {
     /// Device: flex (CPU), cuda[:N], wgpu (GPU backends need their build feature).
     #[arg(long, default_value = "flex")]
     pub device: String,
+    /// Masks the Gaze2Nav planner trains on: `recorded` (Semantic Saliency Matching of the
+    /// recorded gaze, the method) or `shuffled` (ablation: each step gets the mask of the same
+    /// recording half its length away — real masks that say nothing about the moment).
+    #[arg(long, default_value = "recorded")]
+    pub planner_masks: String,
 }
 
 /// Arguments of `gazenav eval`.
@@ -100,6 +105,7 @@ pub fn train(a: TrainArgs) -> anyhow::Result<()> {
     cfg.max_batches = a.max_batches;
     cfg.lr = a.lr.unwrap_or_else(|| gazenav_train::run::preset_lr(&cfg.preset));
     cfg.device = a.device;
+    cfg.planner_masks = a.planner_masks.parse().map_err(|e: String| anyhow::anyhow!(e))?;
     let run = gazenav_train::train(&cfg, a.resume, &mut Bar::default())?;
     eprintln!("trained {} into {}", model.name(), run.path.display());
     Ok(())

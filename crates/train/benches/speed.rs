@@ -23,6 +23,7 @@ use gazenav_models::{trainable_params, FrameBatch, GazePredictor, ModelPreset, M
 use gazenav_train::batch::Batch;
 use gazenav_train::clip_grad_norm;
 use gazenav_train::deploy::{synthetic_instances, CacheMode, Pipeline};
+use gazenav_train::run::PlannerMasks;
 use gazenav_train::tasks::{GazeTask, PlannerTask, VintTask};
 use gazenav_train::trainer::{scalar, Task};
 use gazenav_train::SaliencyMatcher;
@@ -116,11 +117,11 @@ fn trainees(p: &ModelPreset) -> Vec<(&'static str, Box<dyn Stepper>)> {
     let batch = synthetic_batch(p, &dev);
     let vint = Trainee::new(VintTask { future: p.future }, Vint::new(p, &dev), batch.clone());
     let planner = Trainee::new(
-        PlannerTask { beta: 0.5, partner: Some(GazePredictor::new(p, &dev).freeze()), future: p.future },
+        PlannerTask { beta: 0.5, partner: Some(GazePredictor::new(p, &dev).freeze()), future: p.future, masks: PlannerMasks::Recorded },
         MotionPlanner::new(p, &dev),
         batch.clone(),
     );
-    let gaze = Trainee::new(GazeTask { alpha: 0.5, partner: Some(MotionPlanner::new(p, &dev).freeze()), future: p.future }, GazePredictor::new(p, &dev), batch);
+    let gaze = Trainee::new(GazeTask { alpha: 0.5, partner: Some(MotionPlanner::new(p, &dev).freeze()), future: p.future, masks: PlannerMasks::Recorded }, GazePredictor::new(p, &dev), batch);
     vec![("vint", Box::new(vint)), ("planner_beta", Box::new(planner)), ("gaze_alpha", Box::new(gaze))]
 }
 

@@ -14,6 +14,7 @@ use gazenav_models::{GazePredictor, ModelPreset};
 use gazenav_train::batch::{build, Batch, Needs, Sources, Window};
 use gazenav_train::dataset::Data;
 use gazenav_train::metrics::gaze_mae;
+use gazenav_train::run::PlannerMasks;
 use gazenav_train::tasks::{gaze_input, GazeTask};
 use gazenav_train::trainer::{fit, Bar, FitConfig, Task};
 use std::path::Path;
@@ -95,7 +96,7 @@ fn main() -> anyhow::Result<()> {
     if std::env::var("GAZE_PROBE_GRADS").is_ok() {
         // Gradient norm per sub-module on one training batch at initialisation: which branch does
         // the global-norm clip (1.0) scale down, and how far below AdamW's ε = 1e-8 does it land?
-        let task = Ablated(GazeTask { alpha: 0.0, partner: None, future: p.future }, inputs);
+        let task = Ablated(GazeTask { alpha: 0.0, partner: None, future: p.future, masks: PlannerMasks::Recorded }, inputs);
         let b = task.batch(&d, &trw[..64], &dev);
         let parts = task.loss(&m, &b);
         let g = burn::optim::GradientsParams::from_grads(parts.total.backward(), &m);
@@ -126,7 +127,7 @@ fn main() -> anyhow::Result<()> {
         return Ok(());
     }
     let fc = FitConfig { epochs, batch_size: 64, lr, weight_decay: 0.01, clip: 1.0, run_len: 8, seed: 0, max_batches: None, span: None };
-    let task = Ablated(GazeTask { alpha: 0.0, partner: None, future: p.future }, inputs);
+    let task = Ablated(GazeTask { alpha: 0.0, partner: None, future: p.future, masks: PlannerMasks::Recorded }, inputs);
     let (m, st) = fit(&task, m, &d, &trw, &fc, 1, "gaze", &out.join("ckpt"), false, &dev, &mut Bar::default())?;
     let m = m.valid();
     let rec = |r: usize, s: usize| d.recs[r].gaze_norm(s);

@@ -62,6 +62,32 @@ impl ModelKind {
     }
 }
 
+/// What the Motion Planner trains on (`--planner-masks`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PlannerMasks {
+    /// Semantic Saliency Matching of the recorded gaze (the method).
+    #[default]
+    Recorded,
+    /// The ablation "saliency without information": each step gets the recorded-gaze mask of
+    /// the same recording half its length away — the same scenes, mask statistics,
+    /// architecture, schedule and β term, but nothing about this moment. (All-empty masks
+    /// cannot be trained on: a constant input gives the mask encoder's BatchNorm a zero variance
+    /// and an infinite gradient.)
+    Shuffled,
+}
+
+impl std::str::FromStr for PlannerMasks {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "recorded" => Ok(PlannerMasks::Recorded),
+            "shuffled" => Ok(PlannerMasks::Shuffled),
+            _ => Err(format!("planner masks {s:?}: expected recorded or shuffled")),
+        }
+    }
+}
+
 /// Everything a run needs (saved as `config.json`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrainConfig {
@@ -95,6 +121,9 @@ pub struct TrainConfig {
     pub test_fraction: f64,
     /// Device name (`flex`, `cuda[:N]`, `wgpu`).
     pub device: String,
+    /// Masks the planner trains on (default: from recorded gaze).
+    #[serde(default)]
+    pub planner_masks: PlannerMasks,
 }
 
 /// Default peak learning rate of a preset: the paper's 1e-4 for `paper`; 1e-3 for `tiny`.
@@ -132,6 +161,7 @@ impl TrainConfig {
             tau: DEFAULT_TAU,
             test_fraction: 0.2,
             device: "flex".into(),
+            planner_masks: PlannerMasks::Recorded,
         }
     }
 
@@ -261,6 +291,7 @@ pub fn train(cfg: &TrainConfig, resume: bool, progress: &mut dyn Progress) -> an
             // a resumed one start each phase from identical modules (an in-memory clone would
             // share Burn's training flags with the frozen partner made from it).
             let fresh_planner = |path: &Path| load_model(MotionPlanner::new(&p, &dev), path);
+            let masks = cfg.planner_masks;
             // Phase 0: planner, β = 0: the first half of the planner's schedule.
             let p0 = run.model_path("planner_beta0");
             let optim0 = out.join("model").join("planner_beta0.optim.bpk");
@@ -269,7 +300,7 @@ pub fn train(cfg: &TrainConfig, resume: bool, progress: &mut dyn Progress) -> an
                 ..fc.clone()
             };
             if !(resume && p0.exists() && optim0.exists()) {
-                let task = PlannerTask { beta: 0.0, partner: None, future: p.future };
+                let task = PlannerTask { beta: 0.0, partner: None, future: p.future, masks };
                 let m = init(&dev, cfg.seed, 0, |d| MotionPlanner::new(&p, d));
                 let (m, st) = fit(&task, m, &data, &train_w, &half(0, None, Some(optim0.clone())), 0, "planner(β=0)", &ckpt, resume, &dev, progress)?;
                 save_model_atomic(&m, &p0)?;
@@ -278,7 +309,7 @@ pub fn train(cfg: &TrainConfig, resume: bool, progress: &mut dyn Progress) -> an
             // Phase 1: gaze predictor, α against the frozen phase-0 planner.
             let pg = run.model_path("gaze");
             if !(resume && pg.exists()) {
-                let task = GazeTask { alpha: cfg.alpha, partner: Some(fresh_planner(&p0)?.freeze()), future: p.future };
+                let task = GazeTask { alpha: cfg.alpha, partner: Some(fresh_planner(&p0)?.freeze()), future: p.future, masks };
                 let m = init(&dev, cfg.seed, 1, |d| GazePredictor::new(&p, d));
                 let (m, st) = fit(&task, m, &data, &train_w, &fc, 1, "gaze", &ckpt, resume, &dev, progress)?;
                 save_model_atomic(&m, &pg)?;
@@ -289,7 +320,7 @@ pub fn train(cfg: &TrainConfig, resume: bool, progress: &mut dyn Progress) -> an
             if !(resume && pp.exists()) {
                 let planner0 = fresh_planner(&p0)?;
                 let partner = if cfg.beta > 0.0 { Some(load_model(GazePredictor::new(&p, &dev), &pg)?.freeze()) } else { None };
-                let task = PlannerTask { beta: cfg.beta, partner, future: p.future };
+                let task = PlannerTask { beta: cfg.beta, partner, future: p.future, masks };
                 let label = if cfg.beta > 0.0 { "planner(β)" } else { "planner(β=0)" };
                 let (m, st) = fit(&task, planner0, &data, &train_w, &half(cfg.epochs, Some(optim0.clone()), None), 2, label, &ckpt, resume, &dev, progress)?;
                 save_model_atomic(&m, &pp)?;

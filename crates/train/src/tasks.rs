@@ -6,14 +6,28 @@
 
 use crate::batch::{build, Batch, Needs, Sources, Window};
 use crate::dataset::Data;
+use crate::run::PlannerMasks;
 use crate::trainer::Task;
 use burn::tensor::Device;
 use gazenav_models::losses::{gaze_loss, planner_loss, LossParts};
 use gazenav_models::{GazeInput, GazePredictor, MotionPlanner, PlannerInput, Vint};
 
 fn batch_recorded(data: &Data, windows: &[Window], needs: Needs, future: usize, device: &Device) -> Batch {
+    batch_with_masks(data, windows, needs, future, PlannerMasks::Recorded, device)
+}
+
+/// A batch with the recorded gaze history and the planner's masks chosen by `masks`.
+fn batch_with_masks(data: &Data, windows: &[Window], needs: Needs, future: usize, masks: PlannerMasks, device: &Device) -> Batch {
     let g = |r: usize, s: usize| data.recs[r].gaze_norm(s);
-    let m = |r: usize, s: usize| data.recs[r].masks[s].as_slice();
+    let m = |r: usize, s: usize| {
+        let all = &data.recs[r].masks;
+        match masks {
+            PlannerMasks::Recorded => all[s].as_slice(),
+            // Half the recording away: real masks of the same scene and statistics, but of
+            // another moment.
+            PlannerMasks::Shuffled => all[(s + all.len() / 2) % all.len()].as_slice(),
+        }
+    };
     build(data, windows, needs, &Sources { gaze: &g, mask: &m }, future, device)
 }
 
@@ -54,6 +68,8 @@ pub struct PlannerTask {
     pub partner: Option<GazePredictor>,
     /// k.
     pub future: usize,
+    /// Masks the planner trains on (the ablation: [`PlannerMasks::Shuffled`]).
+    pub masks: PlannerMasks,
 }
 
 impl Task for PlannerTask {
@@ -70,7 +86,7 @@ impl Task for PlannerTask {
         planner_loss(out.waypoints, b.waypoints.clone(), attn, self.beta)
     }
     fn batch(&self, data: &Data, w: &[Window], device: &Device) -> Batch {
-        batch_recorded(data, w, self.needs(), self.future, device)
+        batch_with_masks(data, w, self.needs(), self.future, self.masks, device)
     }
 }
 
@@ -82,6 +98,8 @@ pub struct GazeTask {
     pub partner: Option<MotionPlanner>,
     /// k.
     pub future: usize,
+    /// Masks the frozen partner planner sees (those it was trained on).
+    pub masks: PlannerMasks,
 }
 
 impl Task for GazeTask {
@@ -98,6 +116,6 @@ impl Task for GazeTask {
         gaze_loss(out.gaze, b.gaze.clone(), b.gaze_valid.clone(), attn, self.alpha)
     }
     fn batch(&self, data: &Data, w: &[Window], device: &Device) -> Batch {
-        batch_recorded(data, w, self.needs(), self.future, device)
+        batch_with_masks(data, w, self.needs(), self.future, self.masks, device)
     }
 }

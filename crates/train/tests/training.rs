@@ -169,3 +169,30 @@ fn vint_and_planner_frame_encoders_start_equal() {
     // …and the rest differs (the comparison is not of one model with itself).
     assert_ne!(weights(&v.encoder), weights(&m.encoder));
 }
+
+/// `--planner-masks shuffled` (the "saliency without information" ablation) reaches the
+/// planner's batches: the same run with recorded-gaze masks ends with different planner weights, and the
+/// setting is saved with the run.
+#[test]
+fn planner_mask_ablation_changes_what_the_planner_sees() {
+    use gazenav_train::run::PlannerMasks;
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let tmp = tempfile::tempdir().unwrap();
+    let data = tmp.path().join("data");
+    dataset(&data);
+    let (a, b) = (tmp.path().join("recorded"), tmp.path().join("shuffled"));
+    let mut ca = config(ModelKind::Gaze2nav, &data, &a, 1);
+    ca.max_batches = Some(1);
+    let mut cb = ca.clone();
+    cb.out = b.clone();
+    cb.planner_masks = PlannerMasks::Shuffled;
+    train(&ca, false, &mut Quiet).unwrap();
+    train(&cb, false, &mut Quiet).unwrap();
+    let (ra, rb) = (RunDir::open(&a).unwrap(), RunDir::open(&b).unwrap());
+    assert_eq!(rb.config.planner_masks, PlannerMasks::Shuffled);
+    let (p, dev) = (ModelPreset::tiny(), Device::flex());
+    let w = |r: &RunDir| weights(&load_module(r, "planner_beta0", MotionPlanner::new(&p, &dev)).unwrap());
+    assert_ne!(w(&ra), w(&rb));
+    assert_eq!("shuffled".parse::<PlannerMasks>(), Ok(PlannerMasks::Shuffled));
+    assert!("none".parse::<PlannerMasks>().is_err());
+}
