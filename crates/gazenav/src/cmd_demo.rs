@@ -32,7 +32,8 @@ pub struct DemoArgs {
     #[arg(long)]
     pub shared: Option<PathBuf>,
     /// Training epochs of ViNT; Gaze2Nav trains each of its planner phases for half of them (the
-    /// planner sees as many epochs as ViNT) and its gaze predictor for the same number.
+    /// planner sees as many epochs as ViNT, in one schedule on ViNT's batches) and its gaze
+    /// predictor for the same number.
     #[arg(long, default_value_t = DEFAULT_EPOCHS)]
     pub epochs: usize,
     /// Cap on batches per epoch (quick runs); default: every batch.
@@ -140,7 +141,8 @@ fn train_and_compare(a: &DemoArgs, dataset: &Path) -> anyhow::Result<String> {
         let mut cfg = TrainConfig::new(model, dataset, runs.join(model.name()));
         cfg.seed = a.seed;
         cfg.max_batches = a.max_batches;
-        // Same planner compute for both: ViNT `epochs`; Gaze2Nav two planner phases of half.
+        // Same planner compute for both: ViNT `epochs`; Gaze2Nav two planner phases of half,
+        // which together follow ViNT's schedule and batches (a paired comparison).
         cfg.epochs = match model {
             ModelKind::Vint => a.epochs,
             ModelKind::Gaze2nav => a.epochs.div_ceil(2),
