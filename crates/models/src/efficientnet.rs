@@ -166,12 +166,10 @@ impl EfficientNetConfig {
         let classifier = self.num_classes.map(|n| {
             // torchvision: init_range = 1/sqrt(out_features); uniform weights, zero bias.
             let r = 1.0 / (n as f64).sqrt();
-            LinearConfig::new(self.head_channels, n)
+            let mut l = LinearConfig::new(self.head_channels, n)
                 .with_initializer(Initializer::Uniform { min: -r, max: r })
-                .init(device)
-        });
-        let classifier = classifier.map(|mut l| {
-            let n = l.weight.shape()[1];
+                .init(device);
+            // Lazily, as the convolutions' zero biases below.
             l.bias = l.bias.map(|_| Initializer::Zeros.init([n], device));
             l
         });

@@ -92,7 +92,7 @@ fn rows(d: &gazenav_train::dataset::Data, k: usize) -> Vec<Row> {
     out
 }
 
-/// Ridge least squares `W = (XᵀX + λI)⁻¹ XᵀY` on the rows chosen by `pick`.
+/// Ridge least squares `W = (XᵀX + λI)⁻¹ XᵀY` of the residuals on `feats`, over `rows`.
 fn fit(rows: &[&Row], feats: &dyn Fn(&Row) -> Vec<f64>, k: usize) -> DMatrix<f64> {
     let p = feats(rows[0]).len();
     let x = DMatrix::from_row_iterator(rows.len(), p, rows.iter().flat_map(|r| feats(r)));

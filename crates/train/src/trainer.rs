@@ -353,9 +353,8 @@ pub fn fit<T: Task>(
         }
     }
     if let Some(p) = cfg.span.as_ref().and_then(|s| s.save_optim.as_ref()) {
-        let tmp = p.with_extension("tmp");
-        optim.save(&tmp).map_err(|e| anyhow::anyhow!("saving optimiser state {}: {e}", tmp.display()))?;
-        std::fs::rename(&tmp, p).with_context(|| format!("renaming to {}", p.display()))?;
+        let bytes = optim.into_bytes().map_err(|e| anyhow::anyhow!("serialising optimiser state for {}: {e}", p.display()))?;
+        write_atomic(p, &bytes)?;
     }
     Ok((model, st))
 }
