@@ -3,6 +3,7 @@
 //!
 //! Every error names the file and the record or line it concerns ([`DataError`]).
 
+pub mod atomic;
 pub mod camera;
 pub mod error;
 pub mod format;
@@ -15,6 +16,7 @@ pub mod sync;
 pub mod types;
 pub mod video;
 
+pub use atomic::{write_atomic, write_atomic_with, write_dir_atomic};
 pub use camera::Camera;
 pub use error::{DataError, Result};
 pub use format::{open_dataset, Recording, RecordingWriter};
