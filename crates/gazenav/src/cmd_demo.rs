@@ -18,6 +18,7 @@
 
 use anyhow::Context;
 use clap::Args;
+use gazenav_data::write_atomic;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 
@@ -162,7 +163,7 @@ pub fn run(a: DemoArgs) -> anyhow::Result<()> {
         eprintln!("[5/5] training and evaluating tiny ViNT and Gaze2Nav");
         report += &train_and_compare(&a, &dataset)?;
     }
-    atomic_write(&a.out.join("report.md"), report.as_bytes())?;
+    write_atomic(&a.out.join("report.md"), report.as_bytes())?;
     eprintln!("report: {}", a.out.join("report.md").display());
     Ok(())
 }
@@ -198,7 +199,7 @@ fn train_and_compare(a: &DemoArgs, dataset: &Path) -> anyhow::Result<String> {
     // The child reads the whole configuration from a file, so no setting falls back to a
     // command-line default there.
     let vint_cfg = runs.join("vint.config.json");
-    atomic_write(&vint_cfg, &serde_json::to_vec_pretty(&vint)?)?;
+    write_atomic(&vint_cfg, &serde_json::to_vec_pretty(&vint)?)?;
     let mut cmd = std::process::Command::new(crate::self_exe()?);
     cmd.arg("train").arg("--config").arg(&vint_cfg);
     if vint_resume {
@@ -214,11 +215,7 @@ fn train_and_compare(a: &DemoArgs, dataset: &Path) -> anyhow::Result<String> {
         log_path.display()
     );
     let (g2n, g2n_resume) = config(ModelKind::Gaze2nav);
-    gazenav_train::train(
-        &g2n,
-        g2n_resume,
-        &mut gazenav_train::trainer::Bar::default(),
-    )?;
+    gazenav_train::train(&g2n, g2n_resume, &mut gazenav_engine::Bar::default())?;
     let g2n_secs = t0.elapsed().as_secs_f64();
     let status = child.wait()?;
     if !status.success() {
@@ -358,16 +355,12 @@ fn comparison_table(rows: &[gazenav_train::EvalResult]) -> String {
     t
 }
 
+/// Writes JSON atomically, so a killed demo never leaves half a file.
 fn write_json(path: &Path, v: &serde_json::Value) -> anyhow::Result<()> {
-    atomic_write(path, (serde_json::to_string_pretty(v)? + "\n").as_bytes())
-}
-
-/// Writes beside the target, then renames, so a killed demo never leaves half a file.
-fn atomic_write(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("renaming to {}", path.display()))?;
-    Ok(())
+    Ok(write_atomic(
+        path,
+        (serde_json::to_string_pretty(v)? + "\n").as_bytes(),
+    )?)
 }
 
 /// Kills the child process when dropped before [`ChildGuard::wait`] (an error in this process

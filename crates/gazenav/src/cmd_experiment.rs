@@ -11,12 +11,12 @@
 
 use anyhow::Context;
 use clap::Args;
+use gazenav_data::write_atomic;
 use gazenav_train::eval::evaluate_with;
 use gazenav_train::experiment::{
     markdown, protocol, row_spec, summarise, summarise_references, Cell, RowSpec, SeedReferences,
     ROW_NAMES,
 };
-use gazenav_train::trainer::write_atomic;
 use gazenav_train::{ModelKind, RunDir, TrainConfig};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -142,7 +142,7 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<()> {
                     .join(format!("seed{seed}")),
             );
             cfg.preset = a.preset.clone();
-            cfg.lr = gazenav_train::run::preset_lr(&cfg.preset);
+            cfg.lr = gazenav_train::config::preset_lr(&cfg.preset);
             cfg.seed = seed;
             cfg.max_batches = a.max_batches;
             cfg.planner_masks = row.planner_masks;

@@ -9,9 +9,9 @@
 
 use anyhow::Context;
 use clap::{Args, ValueEnum};
+use gazenav_engine::Bar;
 use gazenav_train::eval::{evaluate_with, MaskSource};
-use gazenav_train::run::PlannerMasks;
-use gazenav_train::trainer::Bar;
+use gazenav_train::PlannerMasks;
 use gazenav_train::{EvalMode, ModelKind, TrainConfig};
 use std::path::PathBuf;
 
@@ -187,7 +187,7 @@ pub fn train_config(a: &TrainArgs) -> anyhow::Result<TrainConfig> {
     cfg.batch_size = a.batch_size;
     cfg.max_batches = a.max_batches;
     cfg.lr =
-        a.lr.unwrap_or_else(|| gazenav_train::run::preset_lr(&cfg.preset));
+        a.lr.unwrap_or_else(|| gazenav_train::config::preset_lr(&cfg.preset));
     cfg.device = a.device;
     cfg.planner_masks = match a.planner_masks {
         PlannerMasksArg::Recorded => PlannerMasks::Recorded,

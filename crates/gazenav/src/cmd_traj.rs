@@ -190,7 +190,7 @@ fn run_train(a: TrajTrainArgs) -> anyhow::Result<()> {
         &cfg,
         a.resume,
         &device,
-        &mut |f| Box::new(Bar::new(f)) as Box<dyn Progress>,
+        &mut |_| Box::new(Bar::default()) as Box<dyn Progress>,
     )?;
     for (fold, st) in res {
         let best = st.best.map_or("-".to_string(), |(ade, e)| {

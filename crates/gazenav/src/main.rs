@@ -92,20 +92,12 @@ pub(crate) fn self_exe() -> anyhow::Result<std::path::PathBuf> {
     std::env::current_exe().map_err(|e| anyhow::anyhow!("locating the gazenav binary: {e}"))
 }
 
-/// Warnings from the library crates go to stderr (`RUST_LOG` is not needed for them).
+/// Log records of the library crates go to stderr through `env_logger`: warnings and progress
+/// notes (`info`) by default, `RUST_LOG` (e.g. `RUST_LOG=debug`, `RUST_LOG=gazenav_data=warn`)
+/// overrides. One line per record, `level: message`, no timestamps (progress bars carry time).
 fn env_logger_init() {
-    struct Stderr;
-    impl log::Log for Stderr {
-        fn enabled(&self, m: &log::Metadata) -> bool {
-            m.level() <= log::Level::Warn
-        }
-        fn log(&self, r: &log::Record) {
-            if self.enabled(r.metadata()) {
-                eprintln!("{}: {}", r.level().as_str().to_lowercase(), r.args());
-            }
-        }
-        fn flush(&self) {}
-    }
-    static LOGGER: Stderr = Stderr;
-    let _ = log::set_logger(&LOGGER).map(|()| log::set_max_level(log::LevelFilter::Warn));
+    use std::io::Write;
+    let _ = env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("info"))
+        .format(|buf, r| writeln!(buf, "{}: {}", r.level().as_str().to_lowercase(), r.args()))
+        .try_init();
 }

@@ -1,4 +1,4 @@
-//! The Gaze Predictor (seed 000, "Gaze Predictor"): where will the walker look at t?
+//! The Gaze Predictor (Yu, Lyu et al., AAAI-26, "Gaze Predictor"): where will the walker look at t?
 //!
 //! - Frames t−T … t → [`FrameTokenizer`] → one global token per frame and the current frame's
 //!   h×w patch tokens; a learned readout token in front; fixed sinusoidal positions; the

@@ -1,4 +1,4 @@
-//! The paper's two losses (seed 000, "Gaze Predictor" and "Motion Planner").
+//! The paper's two losses (Yu, Lyu et al., AAAI-26, "Gaze Predictor" and "Motion Planner").
 //!
 //! - Gaze Predictor: `L = (1−α)·‖ĝ_t − g_t‖₂ + α·KL(A_act ‖ A_gaze)`;
 //! - Motion Planner: `L = (1−β)·MSE(l̂, l) + β·KL(A_gaze ‖ A_act)`.

@@ -1,4 +1,4 @@
-//! The Motion Planner (seed 000, "Motion Planner"), ViNT-based.
+//! The Motion Planner (Yu, Lyu et al., AAAI-26, "Motion Planner"), ViNT-based.
 //!
 //! Two [`FrameTokenizer`]s — frames and Semantic-Saliency masks `M_{t−T} … M_t` — each giving one
 //! global token per step plus the current step's patch tokens; a learned **modality embedding**
@@ -89,7 +89,7 @@ pub struct MotionPlanner {
     /// ViNT's MLP decoder widths `(T+2)·d → 256 → 128 → 64 → 32 → 2k` (readout, then the T+1
     /// frame tokens).
     pub head: Mlp,
-    /// k.
+    /// Waypoints predicted (the paper's k = 2).
     pub future: usize,
 }
 

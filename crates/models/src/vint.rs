@@ -27,7 +27,7 @@ pub struct Vint {
     pub encoder: Encoder,
     /// MLP decoder `(T+1)·d → 256 → 128 → 64 → 32 → 2k`.
     pub head: Mlp,
-    /// k.
+    /// Waypoints predicted (the paper's k = 2).
     pub future: usize,
 }
 

@@ -19,16 +19,17 @@ use burn::module::Module;
 use burn::optim::{AdamWConfig, GradientsParams};
 use burn::tensor::{Device, Distribution, Tensor};
 use criterion::{criterion_group, criterion_main, Criterion, SamplingMode};
+use gazenav_engine::clip_grad_norm;
+use gazenav_engine::scalar;
 use gazenav_models::{
     trainable_params, FrameBatch, GazePredictor, ModelPreset, MotionPlanner, Vint,
 };
 use gazenav_train::batch::Batch;
-use gazenav_train::clip_grad_norm;
 use gazenav_train::dataset::ContextMasks;
 use gazenav_train::deploy::{synthetic_instances, CacheMode, Pipeline};
-use gazenav_train::run::PlannerMasks;
 use gazenav_train::tasks::{GazeTask, PlannerTask, VintTask};
-use gazenav_train::trainer::{scalar, Task};
+use gazenav_train::trainer::WindowTask;
+use gazenav_train::PlannerMasks;
 use gazenav_train::{SaliencyMatcher, SaliencyParams};
 use std::time::{Duration, Instant};
 
@@ -85,19 +86,19 @@ struct Split {
     optim: f64,
 }
 
-/// A model under training with its optimiser, stepping on one batch as `trainer::fit` does.
-struct Trainee<T: Task> {
+/// A model under training with its optimiser, stepping on one batch as the engine's `fit` does.
+struct Trainee<T: WindowTask> {
     task: T,
     model: Option<T::Model>,
     optim: burn::optim::ModuleOptimizer,
     batch: Batch,
 }
 
-impl<T: Task> Trainee<T> {
+impl<T: WindowTask> Trainee<T> {
     fn new(task: T, model: T::Model, batch: Batch) -> Self {
-        // PyTorch's AdamW defaults, as the trainer (ε 1e-8, weight decay 0.01).
+        // PyTorch's AdamW defaults, as the engine (ε 1e-8, weight decay 0.01).
         let optim = AdamWConfig::new()
-            .with_epsilon(1e-8)
+            .with_epsilon(gazenav_engine::fit::ADAMW_EPSILON)
             .with_weight_decay(0.01)
             .init();
         Trainee {
@@ -134,7 +135,7 @@ impl<T: Task> Trainee<T> {
 trait Stepper {
     fn step(&mut self) -> Split;
 }
-impl<T: Task> Stepper for Trainee<T> {
+impl<T: WindowTask> Stepper for Trainee<T> {
     fn step(&mut self) -> Split {
         Trainee::step(self)
     }

@@ -5,7 +5,7 @@
 use burn::tensor::Device;
 use gazenav_models::{GazePredictor, ModelPreset};
 use gazenav_train::batch::{build, Needs, Sources, Window};
-use gazenav_train::run::load_module;
+use gazenav_train::rundir::load_module;
 use gazenav_train::tasks::gaze_input;
 use gazenav_train::RunDir;
 use std::path::Path;

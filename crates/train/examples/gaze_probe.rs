@@ -9,14 +9,15 @@
 use burn::module::Module;
 use burn::tensor::Device;
 use gazenav_data::samples::split_by_recording_stratified;
+use gazenav_engine::{Bar, FitConfig};
 use gazenav_models::losses::LossParts;
 use gazenav_models::{GazePredictor, ModelPreset};
 use gazenav_train::batch::{build, Batch, Needs, Sources, Window};
 use gazenav_train::dataset::Data;
 use gazenav_train::metrics::gaze_mae;
-use gazenav_train::run::PlannerMasks;
 use gazenav_train::tasks::{gaze_input, GazeTask};
-use gazenav_train::trainer::{fit, Bar, FitConfig, Task};
+use gazenav_train::trainer::{fit, Batching, WindowTask};
+use gazenav_train::PlannerMasks;
 use std::path::Path;
 
 /// Which inputs the predictor sees.
@@ -49,7 +50,7 @@ fn ablate(mut b: Batch, inputs: Inputs) -> Batch {
     b
 }
 
-impl Task for Ablated {
+impl WindowTask for Ablated {
     type Model = GazePredictor;
     fn needs(&self) -> Needs {
         self.0.needs()
@@ -128,12 +129,12 @@ fn main() -> anyhow::Result<()> {
         let parts = task.loss(&m, &b);
         let g = burn::optim::GradientsParams::from_grads(parts.total.backward(), &m);
         let big = f64::INFINITY;
-        let (g, total) = gazenav_train::clip_grad_norm(&m, g, big);
-        let (g, frames) = gazenav_train::clip_grad_norm(&m.frames, g, big);
-        let (g, heat) = gazenav_train::clip_grad_norm(&m.heatmaps, g, big);
-        let (g, vis) = gazenav_train::clip_grad_norm(&m.visual, g, big);
-        let (g, gz) = gazenav_train::clip_grad_norm(&m.gaze, g, big);
-        let (_, head) = gazenav_train::clip_grad_norm(&m.head, g, big);
+        let (g, total) = gazenav_engine::clip_grad_norm(&m, g, big);
+        let (g, frames) = gazenav_engine::clip_grad_norm(&m.frames, g, big);
+        let (g, heat) = gazenav_engine::clip_grad_norm(&m.heatmaps, g, big);
+        let (g, vis) = gazenav_engine::clip_grad_norm(&m.visual, g, big);
+        let (g, gz) = gazenav_engine::clip_grad_norm(&m.gaze, g, big);
+        let (_, head) = gazenav_engine::clip_grad_norm(&m.head, g, big);
         println!("grad L2 norms at init: total {total:.3e}; frames {frames:.3e}, heatmap cnn {heat:.3e}, visual encoder {vis:.3e}, gaze encoder {gz:.3e}, head {head:.3e}");
         return Ok(());
     }
@@ -143,7 +144,7 @@ fn main() -> anyhow::Result<()> {
         let ids: Vec<String> = recs.iter().map(|r| r.0.clone()).collect();
         let (tr0, te0) = gazenav_data::samples::split_by_recording(&ids, 0.2, 0);
         let cpu = Device::flex();
-        let m = gazenav_train::trainer::load_model(GazePredictor::new(&p, &cpu), Path::new(&ck))?;
+        let m = gazenav_engine::load_model(GazePredictor::new(&p, &cpu), Path::new(&ck))?;
         let (trw0, tew0) = (wins(&tr0, None), wins(&te0, None));
         let rec = |r: usize, s: usize| d.recs[r].gaze_norm(s);
         let none = |_: usize, _: usize| None;
@@ -165,16 +166,10 @@ fn main() -> anyhow::Result<()> {
         }
         return Ok(());
     }
-    let fc = FitConfig {
-        epochs,
+    let fc = FitConfig::new(epochs, lr);
+    let batching = Batching {
         batch_size: 64,
-        lr,
-        weight_decay: 0.01,
-        clip: 1.0,
         run_len: 8,
-        seed: 0,
-        max_batches: None,
-        span: None,
     };
     let task = Ablated(
         GazeTask {
@@ -191,6 +186,7 @@ fn main() -> anyhow::Result<()> {
         &d,
         &trw,
         &fc,
+        batching,
         1,
         "gaze",
         &out.join("ckpt"),
@@ -206,7 +202,7 @@ fn main() -> anyhow::Result<()> {
         .iter()
         .map(|w| rec(w.rec, w.step - 1).unwrap_or([0.5, 0.5]))
         .collect();
-    let last = st.history.last().map_or(f64::NAN, |l| l.task);
+    let last = st.history.last().map_or(f64::NAN, |l| l.terms["task"]);
     println!(
         "inputs {:?}: final training loss {last:.4}; held-out {} windows, MAE px: model {:.2}, centre {:.2}, previous step {:.2}",
         a.get(5).map_or("both", String::as_str),

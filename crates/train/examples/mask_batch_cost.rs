@@ -7,9 +7,9 @@ use burn::tensor::Device;
 use gazenav_models::{ModelPreset, MotionPlanner};
 use gazenav_train::batch::Window;
 use gazenav_train::dataset::{load, ContextMasks, LoadConfig};
-use gazenav_train::run::PlannerMasks;
 use gazenav_train::tasks::PlannerTask;
-use gazenav_train::trainer::Task;
+use gazenav_train::trainer::WindowTask;
+use gazenav_train::PlannerMasks;
 use std::path::Path;
 
 fn main() -> anyhow::Result<()> {

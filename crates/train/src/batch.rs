@@ -3,7 +3,8 @@
 //! distinct planner mask (under [`ContextMasks::CurrentSet`] a context frame's mask depends on
 //! the window's salient set; consecutive windows usually share it).
 
-use crate::dataset::{heatmap, ContextMasks, Data};
+use crate::dataset::{ContextMasks, Data};
+use crate::preprocess::heatmap;
 use burn::tensor::{Device, Tensor, TensorData};
 use gazenav_models::FrameBatch;
 use std::borrow::Cow;

@@ -16,26 +16,15 @@
 //! planner step takes 6.6 s instead of 2.5 s (`--example mask_batch_cost`, default dataset). The
 //! two differ: the mean IoU of `M_s` and `S_t` drawn in frame s is 0.70.
 
+use crate::preprocess::{
+    heatmap_sigma, instance_pixels, people_mask, resize_mask, set_mask, to_input, InstancePixels,
+};
 use crate::saliency::{SaliencyMatcher, SaliencyParams};
 use gazenav_data::samples::{cut_samples, Sample, SampleConfig};
 use gazenav_data::sync::{synchronise, Step, SyncConfig};
 use gazenav_data::{open_dataset, FrameInstances, Recording, Scenario};
 use std::collections::{BTreeSet, HashMap};
 use std::path::Path;
-
-/// ImageNet normalisation (what torchvision's EfficientNet weights expect).
-const MEAN: [f32; 3] = [0.485, 0.456, 0.406];
-/// ImageNet standard deviations.
-const STD: [f32; 3] = [0.229, 0.224, 0.225];
-
-/// Gaze2Nav's heatmap σ: 10 px at the authors' 160×128 model input
-/// (Polluxiaga/CRUEL `training_utils.py::render_fixations_to_gaze_maps`), 6 % of the width.
-pub const SIGMA_PX_AT_160: f64 = 10.0;
-
-/// Heatmap σ at a model input `[H, W]`: [`SIGMA_PX_AT_160`] scaled by the width (5.3 px at 85).
-pub fn heatmap_sigma(input: [usize; 2]) -> f64 {
-    SIGMA_PX_AT_160 * input[1] as f64 / 160.0
-}
 
 /// Which salient set the planner's mask of each context frame shows (see the module docs).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -77,10 +66,6 @@ impl LoadConfig {
         }
     }
 }
-
-/// One tracked instance at the model input: its track id and the indices of its pixels
-/// (row-major, nearest-neighbour resize of its mask).
-pub type InstancePixels = (Option<u32>, Vec<u32>);
 
 /// One recording, in memory.
 #[derive(Debug, Clone)]
@@ -135,20 +120,6 @@ impl RecData {
     }
 }
 
-/// The union of the `instances` (pixels at the model input) whose track id is in `set`, as a
-/// `len`-pixel 0/1 mask.
-pub fn set_mask(instances: &[InstancePixels], set: &BTreeSet<u32>, len: usize) -> Vec<f32> {
-    let mut out = vec![0f32; len];
-    for (id, px) in instances {
-        if id.is_some_and(|i| set.contains(&i)) {
-            for &p in px {
-                out[p as usize] = 1.0;
-            }
-        }
-    }
-    out
-}
-
 /// The context steps of a sample at `t`: t − T·c, …, t − c, t (oldest first).
 pub fn context_steps(t: usize, past: usize, spacing: usize) -> impl Iterator<Item = usize> {
     let c = spacing.max(1);
@@ -162,7 +133,7 @@ pub struct Data {
     pub recs: Vec<RecData>,
     /// Model input `[H, W]`.
     pub input: [usize; 2],
-    /// T.
+    /// Past context frames per sample (the paper's T = 5; T + 1 frames with the current one).
     pub past: usize,
     /// How it was loaded.
     pub config: LoadConfig,
@@ -271,34 +242,6 @@ fn load_recording(rec: &Recording, cfg: &LoadConfig) -> anyhow::Result<RecData> 
     Ok(data)
 }
 
-/// Every instance's track id and pixels at the model input.
-pub(crate) fn instance_pixels(
-    fi: &FrameInstances,
-    camera: (u32, u32),
-    input: [usize; 2],
-) -> Result<Vec<InstancePixels>, String> {
-    let (w, h) = camera;
-    fi.instances
-        .iter()
-        .map(|inst| {
-            let m = resize_mask(
-                &crate::saliency::instance_mask(inst, camera)?.decode(),
-                w as usize,
-                h as usize,
-                input,
-            );
-            Ok((
-                inst.track_id,
-                m.iter()
-                    .enumerate()
-                    .filter(|(_, &v)| v > 0.0)
-                    .map(|(i, _)| i as u32)
-                    .collect(),
-            ))
-        })
-        .collect()
-}
-
 /// Per step of a recording: `M_t` at the model input and the salient ids.
 pub type SaliencySteps = (Vec<Vec<f32>>, Vec<BTreeSet<u32>>);
 
@@ -321,72 +264,4 @@ pub fn match_saliency(
         ids.push(sal.ids);
     }
     Ok((masks, ids))
-}
-
-/// The union of a frame's instance masks (camera `(width, height)`), resized to the model input.
-///
-/// # Errors
-/// If a mask is malformed or not of the camera size.
-pub(crate) fn people_mask(
-    fi: &FrameInstances,
-    camera: (u32, u32),
-    input: [usize; 2],
-) -> Result<Vec<f32>, String> {
-    let (w, h) = camera;
-    let mut union = vec![false; w as usize * h as usize];
-    for inst in &fi.instances {
-        crate::saliency::union_into(&mut union, &crate::saliency::instance_mask(inst, camera)?);
-    }
-    Ok(resize_mask(&union, w as usize, h as usize, input))
-}
-
-/// Nearest-neighbour resize of a binary mask to `[H, W]` (training masks and the deployed
-/// pipeline's alike).
-pub(crate) fn resize_mask(mask: &[bool], w: usize, h: usize, input: [usize; 2]) -> Vec<f32> {
-    let [oh, ow] = input;
-    let mut out = vec![0f32; oh * ow];
-    if !mask.iter().any(|&b| b) {
-        return out;
-    }
-    for y in 0..oh {
-        let sy = ((y as f64 + 0.5) * h as f64 / oh as f64) as usize;
-        for x in 0..ow {
-            let sx = ((x as f64 + 0.5) * w as f64 / ow as f64) as usize;
-            out[y * ow + x] = mask[sy.min(h - 1) * w + sx.min(w - 1)] as u8 as f32;
-        }
-    }
-    out
-}
-
-/// Resizes (bilinear) to `[H, W]` and normalises: `3·H·W`, channel-major.
-fn to_input(img: &image::RgbImage, input: [usize; 2]) -> Vec<f32> {
-    let [h, w] = input;
-    let r = image::imageops::resize(
-        img,
-        w as u32,
-        h as u32,
-        image::imageops::FilterType::Triangle,
-    );
-    let mut out = vec![0f32; 3 * h * w];
-    for (x, y, p) in r.enumerate_pixels() {
-        for c in 0..3 {
-            out[c * h * w + y as usize * w + x as usize] = (p[c] as f32 / 255.0 - MEAN[c]) / STD[c];
-        }
-    }
-    out
-}
-
-/// A gaze heatmap at the model input for a normalised gaze point (zeros when None).
-pub fn heatmap(g: Option<[f64; 2]>, input: [usize; 2], sigma: f64) -> Vec<f32> {
-    let [h, w] = input;
-    match g {
-        None => vec![0f32; h * w],
-        Some(g) => {
-            gazenav_gaze::saliency::heatmap(&[(g[0] * w as f64, g[1] * h as f64)], w, h, sigma)
-                .data
-                .iter()
-                .map(|&v| v as f32)
-                .collect()
-        }
-    }
 }

@@ -32,9 +32,9 @@
 //! predictor runs where frames t−T … t exist); Semantic Saliency Matching still runs with no
 //! gaze, so the masks of those steps exist when the planner needs them.
 
-use crate::dataset::{
-    heatmap, heatmap_sigma, instance_pixels, people_mask, resize_mask, set_mask, ContextMasks,
-    InstancePixels,
+use crate::dataset::ContextMasks;
+use crate::preprocess::{
+    heatmap, heatmap_sigma, instance_pixels, people_mask, resize_mask, set_mask, InstancePixels,
 };
 use crate::saliency::{SaliencyMatcher, SaliencyParams};
 use burn::module::Module;

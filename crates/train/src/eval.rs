@@ -18,9 +18,10 @@
 //! definitions ([`crate::metrics::paper`]).
 
 use crate::batch::{build, same_moment, Sources, Window};
+use crate::config::{ModelKind, PlannerMasks};
 use crate::dataset::{load, match_saliency, Data};
 use crate::metrics::{ade, cos_sim, fde, frechet_from_origin, gaze_mae, paper, SaliencyF1, P2};
-use crate::run::{inference_device, load_module, windows, ModelKind, PlannerMasks, RunDir};
+use crate::rundir::{inference_device, load_module, windows, RunDir};
 use crate::tasks::{gaze_input, moment_of, planner_input, saliency_of};
 use burn::module::Module;
 use burn::tensor::{Device, Tensor};

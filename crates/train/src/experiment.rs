@@ -17,8 +17,8 @@
 //!   sign-flip p-value. Samples of one recording are correlated, so this CI is narrower than
 //!   the truth; the per-seed test is the conservative one.
 
+use crate::config::{ModelKind, PlannerMasks};
 use crate::eval::{EvalMode, EvalResult, MaskSource};
-use crate::run::{ModelKind, PlannerMasks};
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -129,7 +129,7 @@ impl Cell {
 /// Mean and sample standard deviation.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct MeanSd {
-    /// Mean.
+    /// Arithmetic mean over the values.
     pub mean: f64,
     /// Sample standard deviation (n − 1; 0 for one value).
     pub sd: f64,

@@ -1,4 +1,4 @@
-//! The paper's evaluation metrics ("Metrics" in seed 000's Experiments section).
+//! The paper's evaluation metrics ("Metrics" in the Experiments section of Yu, Lyu et al., AAAI-26).
 //!
 //! Trajectories are the `k` future waypoints `l̂_{t+1..t+k}` / `l_{t+1..t+k}` in the walker's
 //! frame at `t`, in metres, so the current position is the origin `l_t = (0, 0)`.

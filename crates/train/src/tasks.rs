@@ -5,9 +5,9 @@
 //! `docs/train.md` for why).
 
 use crate::batch::{build, same_moment, Batch, Needs, Sources, Window};
+use crate::config::PlannerMasks;
 use crate::dataset::Data;
-use crate::run::PlannerMasks;
-use crate::trainer::Task;
+use crate::trainer::WindowTask;
 use burn::tensor::Device;
 use gazenav_models::losses::{gaze_loss, planner_loss, LossParts};
 use gazenav_models::{GazeInput, GazePredictor, MotionPlanner, PlannerInput, Vint};
@@ -98,11 +98,11 @@ pub fn planner_input(b: &Batch) -> PlannerInput {
 
 /// ViNT with pooled tokens (`vint_pooled`): MSE on the waypoints.
 pub struct VintTask {
-    /// k.
+    /// Waypoints predicted per sample (the paper's k = 2).
     pub future: usize,
 }
 
-impl Task for VintTask {
+impl WindowTask for VintTask {
     type Model = Vint;
     fn needs(&self) -> Needs {
         Needs::default()
@@ -118,18 +118,18 @@ impl Task for VintTask {
 /// Motion Planner: `(1−β)·MSE + β·KL(A_gaze ‖ A_act)`, `A_gaze` from a frozen predictor; and,
 /// without masks, gazenav's ViNT (the planner without its mask stream, β = 0).
 pub struct PlannerTask {
-    /// β.
+    /// β: weight of `KL(A_gaze ‖ A_act)` in the planner's loss (0 trains without the partner).
     pub beta: f64,
     /// The frozen Gaze Predictor (required when β > 0).
     pub partner: Option<GazePredictor>,
-    /// k.
+    /// Waypoints predicted per sample (the paper's k = 2).
     pub future: usize,
     /// Masks the planner trains on (the controls: [`PlannerMasks::Shuffled`],
     /// [`PlannerMasks::AllPedestrians`]); None for the planner without a mask stream (ViNT).
     pub masks: Option<PlannerMasks>,
 }
 
-impl Task for PlannerTask {
+impl WindowTask for PlannerTask {
     type Model = MotionPlanner;
     fn needs(&self) -> Needs {
         Needs {
@@ -159,17 +159,17 @@ impl Task for PlannerTask {
 
 /// Gaze Predictor: `(1−α)·‖ĝ_t − g_t‖₂ + α·KL(A_act ‖ A_gaze)`, `A_act` from a frozen planner.
 pub struct GazeTask {
-    /// α.
+    /// α: weight of `KL(A_act ‖ A_gaze)` in the predictor's loss (0 trains without the partner).
     pub alpha: f64,
     /// The frozen Motion Planner (required when α > 0).
     pub partner: Option<MotionPlanner>,
-    /// k.
+    /// Waypoints predicted per sample (the paper's k = 2).
     pub future: usize,
     /// Masks the frozen partner planner sees (those it was trained on).
     pub masks: PlannerMasks,
 }
 
-impl Task for GazeTask {
+impl WindowTask for GazeTask {
     type Model = GazePredictor;
     fn needs(&self) -> Needs {
         Needs {

@@ -4,10 +4,10 @@
 
 use burn::tensor::Device;
 use gazenav_data::Scenario;
+use gazenav_engine::{weights, EpochLog, Progress, Quiet};
 use gazenav_models::{GazePredictor, ModelPreset, MotionPlanner};
 use gazenav_sim::{plan, simulate_dataset, DatasetSpec};
-use gazenav_train::run::load_module;
-use gazenav_train::trainer::{weights, EpochLog, Progress, Quiet};
+use gazenav_train::rundir::load_module;
 use gazenav_train::RunDir;
 use gazenav_train::{evaluate, mean_future_reference, train, EvalMode, ModelKind, TrainConfig};
 use std::path::Path;
@@ -43,7 +43,10 @@ fn log(out: &Path) -> Vec<EpochLog> {
 /// Losses of a log without the wall times.
 fn losses(l: &[EpochLog]) -> Vec<(usize, usize, f64, f64, f64)> {
     l.iter()
-        .map(|e| (e.phase, e.epoch, e.loss, e.task, e.kl))
+        .map(|e| {
+            let term = |k: &str| e.terms.get(k).copied().unwrap_or(0.0);
+            (e.phase, e.epoch, e.loss, term("task"), term("kl"))
+        })
         .collect()
 }
 
@@ -56,7 +59,7 @@ struct StopAfter(usize);
 
 impl Progress for StopAfter {
     fn epoch_start(&mut self, _: &str, _: usize, _: usize, _: usize) {}
-    fn batch(&mut self, _: f64, _: f64, _: f64) {}
+    fn batch(&mut self, _: f64, _: &[(&str, f64)]) {}
     fn epoch_end(&mut self, _: &str, _: &EpochLog) {
         self.0 = self.0.saturating_sub(1);
     }
@@ -157,7 +160,7 @@ fn optimiser_state_carries_across_phases_through_files() {
     use burn::nn::{Linear, LinearConfig};
     use burn::optim::{AdamWConfig, GradientsParams, ModuleOptimizer};
     use burn::tensor::{Distribution, Tensor};
-    use gazenav_train::trainer::{load_model, save_model};
+    use gazenav_engine::{load_model, save_model};
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let tmp = tempfile::tempdir().unwrap();
     let dev = Device::flex().autodiff();
@@ -196,8 +199,8 @@ fn optimiser_state_carries_across_phases_through_files() {
 #[test]
 fn vint_and_planner_frame_encoders_start_equal() {
     use burn::tensor::{Distribution, Tensor};
+    use gazenav_engine::stream_seed;
     use gazenav_models::{FrameBatch, PlannerInput, Vint};
-    use gazenav_train::trainer::stream_seed;
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let (p, dev) = (ModelPreset::tiny(), Device::flex().autodiff());
     let steps = p.past + 1;
@@ -240,7 +243,7 @@ fn vint_and_planner_frame_encoders_start_equal() {
 /// setting is saved with the run.
 #[test]
 fn planner_mask_ablation_changes_what_the_planner_sees() {
-    use gazenav_train::run::PlannerMasks;
+    use gazenav_train::PlannerMasks;
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let tmp = tempfile::tempdir().unwrap();
     let data = tmp.path().join("data");
@@ -265,4 +268,27 @@ fn planner_mask_ablation_changes_what_the_planner_sees() {
         Ok(PlannerMasks::Shuffled)
     );
     assert!("none".parse::<PlannerMasks>().is_err());
+}
+
+/// On a real network (small EfficientNet, training mode: BN batch statistics, stochastic
+/// depth) clipping brings the global norm to the bound: re-measuring the clipped gradients
+/// gives `max_norm`.
+#[test]
+fn engine_clipping_bounds_an_efficientnet_gradient() {
+    use burn::optim::GradientsParams;
+    use burn::tensor::{Distribution, Tensor};
+    use gazenav_engine::clip_grad_norm;
+    use gazenav_models::EfficientNetConfig;
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dev = Device::flex().autodiff();
+    let net = EfficientNetConfig::small()
+        .with_num_classes(Some(3))
+        .init(&dev);
+    let x = Tensor::<4>::random([2, 3, 32, 32], Distribution::Normal(0.0, 1.0), &dev);
+    let loss = net.forward(x).square().mean();
+    let grads = GradientsParams::from_grads(loss.backward(), &net);
+    let (grads, norm) = clip_grad_norm(&net, grads, 1e-3);
+    assert!(norm.is_finite() && norm > 1e-3, "{norm}");
+    let (_, after) = clip_grad_norm(&net, grads, 1e9);
+    assert!((after - 1e-3).abs() < 1e-6, "{after}");
 }

@@ -5,7 +5,7 @@
 //! - [`bench`]: ADE/FDE and the leave-one-scene-out benchmark;
 //! - [`social`]: Social-LSTM (Alahi et al. 2016), batched over all agents of several windows,
 //!   with the camera's own path as an optional extra agent;
-//! - [`skeleton`]: seed 001's skeleton-sequence GCN whose class scores enter Social-LSTM's
+//! - [`skeleton`]: Lee's (2021/22) skeleton-sequence GCN whose class scores enter Social-LSTM's
 //!   initial hidden state;
 //! - [`train`]: AdamW training with checkpoints and `--resume`, and the deterministic and
 //!   best-of-20 evaluation.

@@ -1,4 +1,4 @@
-//! The skeleton branch of seed 001's fusion: a small skeleton-sequence graph convolutional network
+//! The skeleton branch of Lee's (2021/22) fusion: a small skeleton-sequence graph convolutional network
 //! over the 17 COCO keypoints whose class-score vector is mapped into Social-LSTM's initial hidden
 //! state (see [`crate::social`]).
 //!
@@ -71,7 +71,7 @@ pub fn coco_adjacency() -> Vec<f32> {
 /// Sizes of a [`SkeletonGcn`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SkeletonGcnConfig {
-    /// Frames per skeleton sequence (seed 001: 15).
+    /// Frames per skeleton sequence (Lee 2021/22: 15).
     pub frames: usize,
     /// Channels per joint in the input (x, y, confidence = 3).
     pub in_channels: usize,
@@ -79,7 +79,7 @@ pub struct SkeletonGcnConfig {
     pub channels: Vec<usize>,
     /// Temporal kernel in frames (odd).
     pub temporal_kernel: usize,
-    /// Length of the class-score vector (seed 001: NTU's 60 actions).
+    /// Length of the class-score vector (Lee 2021/22: NTU's 60 actions).
     pub classes: usize,
 }
 

@@ -27,7 +27,7 @@
 //! the dense reference the tests compare with). The pairs are found on the CPU from the positions
 //! (ground truth in training; the model's own predictions when forecasting).
 //!
-//! # Skeleton fusion (seed 001)
+//! # Skeleton fusion (Lee 2021/22)
 //! With [`SocialLstmConfig::skeleton`] set, a [`crate::skeleton::SkeletonGcn`] turns each agent's
 //! skeleton sequence into a class-score vector, a bias-free linear map takes it to 128-d, and the
 //! result is **added to the initial hidden state** `h_0` (zero without skeletons). The GCN and the
@@ -337,7 +337,7 @@ pub struct Agent {
     /// Positions in metres at every step of the window (`obs_len + pred_len`); for a forecast
     /// only the first `obs_len` are read, except for an ego agent (see `ego`).
     pub track: Vec<[f64; 2]>,
-    /// The camera's own path (seed 001: the vehicle / walker as an extra agent). It is pooled by
+    /// The camera's own path (Lee 2021/22: the vehicle / walker as an extra agent). It is pooled by
     /// the pedestrians like any neighbour but is not a prediction target and adds nothing to the
     /// loss; its future is *given* (the walker's recorded or planned path), not predicted.
     pub ego: bool,

@@ -1,36 +1,37 @@
-//! Training and evaluating Social-LSTM on ETH/UCY folds: AdamW, global gradient-norm clipping,
-//! seeded (deterministic) runs, a checkpoint per epoch written atomically, `--resume`, and the
-//! deterministic and best-of-K benchmark.
+//! Training and evaluating Social-LSTM on ETH/UCY folds through the workspace's training engine
+//! ([`gazenav_engine`]: AdamW, global gradient-norm clipping, seeded runs, a checkpoint per epoch
+//! written atomically, exact `--resume`), and the deterministic and best-of-K benchmark.
 //!
 //! # Optimiser
-//! Alahi et al. trained with RMSprop at lr 0.003; seed 001 used Adagrad at 0.003 halved every 8
-//! epochs, with gradients clipped at 10. Here: **AdamW, lr 1e-3, weight decay 1e-4, constant lr,
-//! gradients clipped to global L2 norm 10**. Adam(W) at 1e-3 is what Social-GAN used for its
-//! Social-LSTM rerun (the target figures) and converges in far fewer epochs than RMSprop at the
-//! same budget, which matters on a shared 2-core CPU; decoupled weight decay is the regulariser
-//! seed 001 applied as L2. Clipping is by the *global* norm (PyTorch's `clip_grad_norm_`), not
-//! Burn's per-tensor `GradientClippingConfig::Norm`, so the update keeps its direction.
+//! Alahi et al. (2016) trained with RMSprop at lr 0.003; Lee's thesis (2021/22, the trajectory
+//! paper gazenav implements) used Adagrad at 0.003 halved every 8 epochs, with gradients clipped
+//! at 10. Here: **AdamW,
+//! lr 1e-3, weight decay 1e-4, constant lr, gradients clipped to global L2 norm 10**, with
+//! PyTorch's ε = 1e-8 (the engine's, since the move onto it; Burn's own default is 1e-5). Adam(W)
+//! at 1e-3 is what Social-GAN used for its Social-LSTM rerun (the target figures) and converges
+//! in far fewer epochs than RMSprop at the same budget, which matters on a shared 2-core CPU;
+//! decoupled weight decay stands in for the L2 regulariser. Clipping is by the *global* norm
+//! (PyTorch's `clip_grad_norm_`), not Burn's per-tensor `GradientClippingConfig::Norm`, so the
+//! update keeps its direction.
 //!
 //! # Run directory
-//! `RUN/<fold>/` holds `config.json` (model and training settings), `ckpt_<epoch>/`
-//! (`model.bpk`, `optim.bpk`, `state.json`) for the last finished epoch, `latest` (that epoch's
-//! number), and `best.bpk` — the weights with the lowest validation ADE so far, which is what
-//! evaluation loads (Social-GAN also keeps the best-on-validation checkpoint). A checkpoint
-//! directory is written under a `.tmp` name and renamed, and `latest` is replaced by rename, so an
-//! interrupted run always resumes from a complete epoch.
+//! `RUN/<fold>/` holds `config.json` (model and training settings), `ckpt/` (the engine's
+//! checkpoint folder: the last finished epoch's `ckpt-0-<epoch>/` with `model.bpk`, `optim.bpk`,
+//! `state.json`, `latest`, and the best epoch's checkpoint named in `best`), and `best.bpk` — the
+//! weights with the lowest validation ADE so far, which is what evaluation loads (Social-GAN also
+//! keeps the best-on-validation checkpoint).
 //!
 //! # Determinism
-//! The seed fixes the parameter initialisation (Burn's device RNG), each epoch's window order
-//! (a ChaCha stream keyed by seed and epoch, so no RNG state needs saving for `--resume`) and the
-//! best-of-K samples. Burn's CPU kernels are deterministic for a fixed thread count.
+//! The seed fixes the parameter initialisation, each epoch's window order (the engine's stream
+//! seed of (seed, epoch), so no RNG state needs saving for `--resume`) and the best-of-K samples.
+//! Burn's CPU kernels are deterministic for a fixed thread count.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
 use burn::module::Module;
-use burn::optim::{AdamWConfig, GradientsParams, ModuleOptimizer};
-use burn::store::{BurnpackStore, ModuleSnapshot};
 use burn::tensor::Device;
+use gazenav_engine::{init_seed, Checkpoints, FitConfig, Schedule};
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -58,6 +59,12 @@ pub enum TrainError {
     /// The device is not available in this build.
     #[error("device: {0}")]
     Device(String),
+    /// Training (optimisation, checkpoints) failed.
+    #[error(transparent)]
+    Engine(#[from] gazenav_engine::EngineError),
+    /// Writing a file of the run directory.
+    #[error(transparent)]
+    Write(#[from] gazenav_data::DataError),
 }
 
 fn run_err(path: &Path, msg: impl std::fmt::Display) -> TrainError {
@@ -74,7 +81,7 @@ pub struct TrainConfig {
     pub epochs: usize,
     /// AdamW learning rate (of the first epoch).
     pub lr: f64,
-    /// Halve the learning rate every this many epochs (seed 001 halved every 8); `None` keeps it
+    /// Halve the learning rate every this many epochs (Lee's thesis halved every 8); `None` keeps it
     /// constant.
     #[serde(default)]
     pub lr_halve_every: Option<usize>,
@@ -125,30 +132,6 @@ pub struct RunConfig {
     pub train: TrainConfig,
 }
 
-/// One epoch's record.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct EpochLog {
-    /// 1-based epoch.
-    pub epoch: usize,
-    /// Mean training NLL per agent-step.
-    pub train_nll: f64,
-    /// Validation ADE/FDE (deterministic), if validated.
-    pub val: Option<(f64, f64)>,
-    /// Wall time of the epoch including validation, seconds.
-    pub secs: f64,
-}
-
-/// The training state saved with each checkpoint.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
-pub struct TrainState {
-    /// Epochs finished.
-    pub epoch: usize,
-    /// Every epoch so far.
-    pub history: Vec<EpochLog>,
-    /// Best validation ADE and its epoch.
-    pub best: Option<(f64, usize)>,
-}
-
 /// A batch of training windows as Social-LSTM agents (no ego agent, no skeletons on ETH/UCY).
 pub fn batch_of(windows: &[&Window]) -> SceneBatch {
     let mut b = SceneBatch::default();
@@ -190,23 +173,9 @@ fn spaced<T: Clone>(v: &[T], k: usize) -> Vec<T> {
 }
 
 /// Global-norm gradient clipping as PyTorch's `clip_grad_norm_` (Burn's built-in clipping works
-/// per tensor); the one implementation lives in `gazenav_train`.
-pub use gazenav_train::clip::clip_grad_norm as clip_global_norm;
-
-fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), TrainError> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, bytes).map_err(|e| run_err(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| run_err(path, e))
-}
-
-fn save_model(model: &SocialLstm, path: &Path) -> Result<(), TrainError> {
-    let mut store = BurnpackStore::from_file(path)
-        .auto_extension(false)
-        .overwrite(true);
-    model
-        .save_into(&mut store)
-        .map_err(|e| run_err(path, format!("saving weights: {e}")))
-}
+/// per tensor); the one implementation lives in the training engine.
+pub use gazenav_engine::clip_grad_norm as clip_global_norm;
+pub use gazenav_engine::{Bar, EpochLog, FitState, Progress, Quiet};
 
 /// Loads weights saved by training into a model built from `net` on `device`.
 pub fn load_model(
@@ -214,21 +183,7 @@ pub fn load_model(
     path: &Path,
     device: &Device,
 ) -> Result<SocialLstm, TrainError> {
-    let mut model = net.init(device);
-    let mut store = BurnpackStore::from_file(path).auto_extension(false);
-    let r = model
-        .load_from(&mut store)
-        .map_err(|e| run_err(path, format!("loading weights: {e}")))?;
-    if !r.missing.is_empty() || !r.errors.is_empty() {
-        return Err(run_err(
-            path,
-            format!(
-                "weights do not match the model: missing {:?}, errors {:?}",
-                r.missing, r.errors
-            ),
-        ));
-    }
-    Ok(model)
+    Ok(gazenav_engine::load_model(net.init(device), path)?)
 }
 
 fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T, TrainError> {
@@ -240,110 +195,65 @@ fn to_json<T: Serialize>(v: &T) -> Vec<u8> {
     serde_json::to_vec_pretty(v).expect("serialisable")
 }
 
-/// Writes `ckpt_<epoch>/` atomically, points `latest` at it and removes older checkpoints.
-fn save_checkpoint(
-    dir: &Path,
-    model: &SocialLstm,
-    optim: &ModuleOptimizer,
-    state: &TrainState,
-) -> Result<(), TrainError> {
-    let name = format!("ckpt_{}", state.epoch);
-    let tmp = dir.join(format!("{name}.tmp"));
-    let fin = dir.join(&name);
-    let _ = std::fs::remove_dir_all(&tmp);
-    std::fs::create_dir_all(&tmp).map_err(|e| run_err(&tmp, e))?;
-    save_model(model, &tmp.join("model.bpk"))?;
-    let op = tmp.join("optim.bpk");
-    optim
-        .save(&op)
-        .map_err(|e| run_err(&op, format!("saving optimiser state: {e}")))?;
-    std::fs::write(tmp.join("state.json"), to_json(state)).map_err(|e| run_err(&tmp, e))?;
-    let _ = std::fs::remove_dir_all(&fin);
-    std::fs::rename(&tmp, &fin).map_err(|e| run_err(&fin, e))?;
-    write_atomic(&dir.join("latest"), state.epoch.to_string().as_bytes())?;
-    // Older checkpoints are only removed once the new one is in place.
-    if let Ok(rd) = std::fs::read_dir(dir) {
-        for e in rd.flatten() {
-            let n = e.file_name().to_string_lossy().to_string();
-            if n.starts_with("ckpt_") && n != name {
-                let _ = std::fs::remove_dir_all(e.path());
-            }
+/// Social-LSTM on a fold's windows, as the training engine sees it: an epoch is the training
+/// windows in a seeded order, grouped into batches of at least `batch_agents` agents; the loss
+/// is the bivariate-Gaussian NLL; validation scores the deterministic ADE/FDE.
+struct SocialTask<'a> {
+    train: &'a [Window],
+    val: &'a [Window],
+    run: &'a RunConfig,
+    /// The autodiff device the loss is computed on.
+    train_device: Device,
+    /// The plain device validation runs on.
+    device: Device,
+}
+
+impl gazenav_engine::Task for SocialTask<'_> {
+    type Model = SocialLstm;
+    type Plan = Vec<usize>;
+    type Batch = SceneBatch;
+
+    fn plan(&self, stream_seed: u64) -> Vec<Vec<usize>> {
+        let mut order: Vec<usize> = (0..self.train.len()).collect();
+        order.shuffle(&mut ChaCha8Rng::seed_from_u64(stream_seed));
+        group_batches(self.train, &order, self.run.train.batch_agents)
+    }
+
+    fn batch(&self, plan: &Vec<usize>, _: &Device) -> SceneBatch {
+        let ws: Vec<&Window> = plan.iter().map(|&i| &self.train[i]).collect();
+        batch_of(&ws)
+    }
+
+    fn loss(&self, model: &SocialLstm, batch: &SceneBatch) -> gazenav_engine::Loss {
+        let nll = model.loss(batch, &self.run.net.grid, &self.train_device);
+        gazenav_engine::Loss {
+            total: nll.clone(),
+            terms: vec![("nll", nll)],
         }
     }
-    Ok(())
-}
 
-/// The progress sink of a training run.
-pub trait Progress {
-    /// A new epoch of `batches` batches begins.
-    fn epoch_start(&mut self, epoch: usize, epochs: usize, batches: usize);
-    /// A batch finished with running mean loss `loss`.
-    fn batch(&mut self, loss: f64);
-    /// The epoch finished.
-    fn epoch_end(&mut self, log: &EpochLog);
-}
-
-/// No output (tests).
-pub struct Quiet;
-
-impl Progress for Quiet {
-    fn epoch_start(&mut self, _: usize, _: usize, _: usize) {}
-    fn batch(&mut self, _: f64) {}
-    fn epoch_end(&mut self, _: &EpochLog) {}
-}
-
-/// An indicatif bar per epoch showing the running loss, and one summary line per epoch on
-/// stderr (which survives when the bar is hidden, as in a background run's log).
-pub struct Bar {
-    fold: String,
-    bar: Option<indicatif::ProgressBar>,
-}
-
-impl Bar {
-    /// Progress for `fold`.
-    pub fn new(fold: &str) -> Self {
-        Bar {
-            fold: fold.to_string(),
-            bar: None,
+    fn validate(&self, model: &SocialLstm) -> BTreeMap<String, f64> {
+        if self.val.is_empty() {
+            return BTreeMap::new();
         }
-    }
-}
-
-impl Progress for Bar {
-    fn epoch_start(&mut self, epoch: usize, epochs: usize, batches: usize) {
-        let b = indicatif::ProgressBar::new(batches as u64);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{prefix} [{bar:30}] {pos}/{len} {msg} ({elapsed}<{eta})",
-            )
-            .expect("valid template")
-            .progress_chars("=> "),
+        let cfg = &self.run.train;
+        let (r, _) = evaluate_model(
+            &model.valid(),
+            &self.run.net,
+            self.val,
+            1,
+            cfg.seed,
+            cfg.batch_agents * 2,
+            &self.device,
+            "val",
         );
-        b.set_prefix(format!("{} epoch {epoch}/{epochs}", self.fold));
-        self.bar = Some(b);
-    }
-    fn batch(&mut self, loss: f64) {
-        if let Some(b) = &self.bar {
-            b.set_message(format!("nll {loss:.4}"));
-            b.inc(1);
-        }
-    }
-    fn epoch_end(&mut self, log: &EpochLog) {
-        if let Some(b) = self.bar.take() {
-            b.finish_and_clear();
-        }
-        let val = log.val.map_or(String::new(), |(a, f)| {
-            format!(", val ADE/FDE {a:.3}/{f:.3}")
-        });
-        eprintln!(
-            "{} epoch {}: train nll {:.4}{val} ({:.0} s)",
-            self.fold, log.epoch, log.train_nll, log.secs
-        );
+        BTreeMap::from([("ade".to_string(), r.ade), ("fde".to_string(), r.fde)])
     }
 }
 
-/// Trains Social-LSTM on `train` windows (validating on `val`) into `dir`, resuming from its
-/// latest checkpoint when `resume` is set. Returns the final state.
+/// Trains Social-LSTM on `train` windows (validating on `val`) into `dir` through the training
+/// engine, resuming from its latest checkpoint when `resume` is set; then copies the best
+/// checkpoint's weights (lowest validation ADE) to `dir/best.bpk`. Returns the final state.
 pub fn train_windows(
     train: &[Window],
     val: &[Window],
@@ -352,14 +262,13 @@ pub fn train_windows(
     resume: bool,
     device: &Device,
     progress: &mut dyn Progress,
-) -> Result<TrainState, TrainError> {
+) -> Result<FitState, TrainError> {
     std::fs::create_dir_all(dir).map_err(|e| run_err(dir, e))?;
     let cfg = &run.train;
     let ad = device.clone().autodiff();
     let cfg_path = dir.join("config.json");
-    let latest = dir.join("latest");
-    let optim_cfg = AdamWConfig::new().with_weight_decay(cfg.weight_decay);
-    let (mut model, mut optim, mut state) = if resume && latest.exists() {
+    let ckpt = dir.join("ckpt");
+    if resume && cfg_path.exists() {
         let saved: RunConfig = read_json(&cfg_path)?;
         if saved.net != run.net || saved.train.seed != cfg.seed {
             return Err(run_err(
@@ -367,104 +276,42 @@ pub fn train_windows(
                 "--resume with a different model or seed than the saved run",
             ));
         }
-        let epoch: usize = std::fs::read_to_string(&latest)
-            .map_err(|e| run_err(&latest, e))?
-            .trim()
-            .parse()
-            .map_err(|e| run_err(&latest, e))?;
-        let ck = dir.join(format!("ckpt_{epoch}"));
-        let model = load_model(&run.net, &ck.join("model.bpk"), &ad)?;
-        let op = ck.join("optim.bpk");
-        let optim = optim_cfg
-            .init()
-            .load(&op)
-            .map_err(|e| run_err(&op, format!("loading optimiser state: {e}")))?;
-        let state: TrainState = read_json(&ck.join("state.json"))?;
-        (model, optim, state)
-    } else {
-        ad.seed(cfg.seed);
-        (run.net.init(&ad), optim_cfg.init(), TrainState::default())
-    };
-    write_atomic(&cfg_path, &to_json(run))?;
+    }
+    gazenav_data::write_atomic(&cfg_path, &to_json(run))?;
     let train: Vec<Window> = match cfg.max_train_windows {
         Some(k) => spaced(train, k),
         None => train.to_vec(),
     };
     let val = spaced(val, cfg.val_windows);
-    let t0 = Instant::now();
-    while state.epoch < cfg.epochs {
-        if let Some(m) = cfg.max_minutes {
-            if t0.elapsed().as_secs_f64() > m * 60.0 {
-                break;
-            }
-        }
-        let epoch = state.epoch + 1;
-        let te = Instant::now();
-        let mut order: Vec<usize> = (0..train.len()).collect();
-        let mut rng = ChaCha8Rng::seed_from_u64(
-            cfg.seed ^ (epoch as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15),
-        );
-        order.shuffle(&mut rng);
-        let batches = group_batches(&train, &order, cfg.batch_agents);
-        let lr = cfg.lr
-            * cfg
-                .lr_halve_every
-                .map_or(1.0, |k| 0.5f64.powi(((epoch - 1) / k.max(1)) as i32));
-        progress.epoch_start(epoch, cfg.epochs, batches.len());
-        let (mut sum, mut cnt) = (0.0f64, 0usize);
-        for b in &batches {
-            let ws: Vec<&Window> = b.iter().map(|&i| &train[i]).collect();
-            let batch = batch_of(&ws);
-            let loss = model.loss(&batch, &run.net.grid, &ad);
-            let lv = loss
-                .clone()
-                .into_data()
-                .try_to_vec::<f32>()
-                .map_err(|e| run_err(dir, format!("{e:?}")))?[0] as f64;
-            let grads = GradientsParams::from_grads(loss.backward(), &model);
-            let (grads, _) = clip_global_norm(&model, grads, cfg.clip_norm);
-            model = optim.step(lr, model, grads);
-            sum += lv;
-            cnt += 1;
-            progress.batch(sum / cnt as f64);
-        }
-        let val_r = if val.is_empty() {
-            None
-        } else {
-            let m = model.valid();
-            let r = evaluate_model(
-                &m,
-                &run.net,
-                &val,
-                1,
-                cfg.seed,
-                cfg.batch_agents * 2,
-                device,
-                "val",
-            );
-            Some((r.0.ade, r.0.fde))
-        };
-        let log = EpochLog {
-            epoch,
-            train_nll: sum / cnt.max(1) as f64,
-            val: val_r,
-            secs: te.elapsed().as_secs_f64(),
-        };
-        progress.epoch_end(&log);
-        let better = match (val_r, state.best) {
-            (Some((a, _)), Some((b, _))) => a < b,
-            (Some(_), None) => true,
-            (None, _) => true,
-        };
-        state.epoch = epoch;
-        state.history.push(log);
-        if better {
-            state.best = val_r.map(|(a, _)| (a, epoch));
-            let tmp = dir.join("best.bpk.tmp");
-            save_model(&model, &tmp)?;
-            std::fs::rename(&tmp, dir.join("best.bpk")).map_err(|e| run_err(dir, e))?;
-        }
-        save_checkpoint(dir, &model, &optim, &state)?;
+    let fit_cfg = FitConfig {
+        schedule: cfg
+            .lr_halve_every
+            .map_or(Schedule::Constant, |k| Schedule::HalveEvery { epochs: k }),
+        weight_decay: cfg.weight_decay as f64,
+        clip: cfg.clip_norm,
+        seed: cfg.seed,
+        max_minutes: cfg.max_minutes,
+        checkpoints: Checkpoints {
+            keep_last: 1,
+            best_by: Some("ade".into()),
+        },
+        ..FitConfig::new(cfg.epochs, cfg.lr)
+    };
+    let task = SocialTask {
+        train: &train,
+        val: &val,
+        run,
+        train_device: ad.clone(),
+        device: device.clone(),
+    };
+    init_seed(&ad, cfg.seed, 0);
+    let model = run.net.init(&ad);
+    let (_, state) = gazenav_engine::fit(
+        &task, model, &fit_cfg, 0, &run.fold, &ckpt, resume, &ad, progress,
+    )?;
+    if let Some(best) = gazenav_engine::checkpoint::best_model(&ckpt) {
+        let bytes = std::fs::read(&best).map_err(|e| run_err(&best, e))?;
+        gazenav_data::write_atomic(&dir.join("best.bpk"), &bytes)?;
     }
     Ok(state)
 }
@@ -480,7 +327,7 @@ pub fn train_folds(
     resume: bool,
     device: &Device,
     progress: &mut dyn FnMut(&str) -> Box<dyn Progress>,
-) -> Result<Vec<(String, TrainState)>, TrainError> {
+) -> Result<Vec<(String, FitState)>, TrainError> {
     let wc = WindowConfig::default();
     let mut res = Vec::new();
     for &fold in folds {
@@ -666,7 +513,7 @@ pub struct SocialEval {
     pub mean: AdeFde,
     /// Best of K sampled forecasts (K = 20 by default).
     pub best_of_20: BenchmarkResult,
-    /// K.
+    /// Sampled forecasts per trajectory behind `best_of_20` (K = 20 unless `--samples`).
     pub samples: usize,
 }
 

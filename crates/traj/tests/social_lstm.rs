@@ -190,21 +190,28 @@ fn resume_equals_uninterrupted() {
     let sa = train_windows(&train, &val, a.path(), &tiny_run(2), false, &d, &mut Quiet).unwrap();
     let s1 = train_windows(&train, &val, b.path(), &tiny_run(1), false, &d, &mut Quiet).unwrap();
     assert_eq!(s1.epoch, 1);
-    assert!(b.path().join("ckpt_1/model.bpk").exists() && b.path().join("latest").exists());
+    let ck = b.path().join("ckpt");
+    assert!(ck.join("ckpt-0-1/model.bpk").exists() && ck.join("latest").exists());
     let sb = train_windows(&train, &val, b.path(), &tiny_run(2), true, &d, &mut Quiet).unwrap();
     assert_eq!(sb.epoch, 2);
-    assert!(
-        !b.path().join("ckpt_1").exists(),
-        "older checkpoints are removed"
-    );
+    // Only the latest and the best checkpoint stay.
+    let best = std::fs::read_to_string(ck.join("best")).unwrap();
+    for e in std::fs::read_dir(&ck).unwrap().flatten() {
+        let n = e.file_name().to_string_lossy().to_string();
+        if n.starts_with("ckpt-") {
+            assert!(n == "ckpt-0-2" || n == best.trim(), "{n} should be removed");
+        }
+    }
+    assert!(b.path().join("best.bpk").exists());
     assert_eq!(sa.history.len(), 2);
     for (x, y) in sa.history.iter().zip(&sb.history) {
-        assert!((x.train_nll - y.train_nll).abs() < 1e-6, "{x:?} vs {y:?}");
+        assert_eq!(x.loss, y.loss, "{x:?} vs {y:?}");
         assert_eq!(x.val, y.val);
     }
     let net = tiny_net();
-    let ma = load_model(&net, &a.path().join("ckpt_2/model.bpk"), &d).unwrap();
-    let mb = load_model(&net, &b.path().join("ckpt_2/model.bpk"), &d).unwrap();
+    let ma = load_model(&net, &a.path().join("ckpt/ckpt-0-2/model.bpk"), &d).unwrap();
+    let mb = load_model(&net, &b.path().join("ckpt/ckpt-0-2/model.bpk"), &d).unwrap();
+    assert_eq!(gazenav_engine::weights(&ma), gazenav_engine::weights(&mb));
     let (ra, _) = evaluate_model(&ma, &net, &val, 1, 0, 8, &d, "v");
     let (rb, _) = evaluate_model(&mb, &net, &val, 1, 0, 8, &d, "v");
     assert_eq!(ra.ade, rb.ade);

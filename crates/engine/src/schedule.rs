@@ -1,5 +1,6 @@
-//! Learning-rate schedule: linear warm-up, then cosine annealing (paper: "cosine annealing
-//! schedule with a 4-epoch warm-up", AdamW at 1e-4).
+//! Learning-rate schedules: [`Schedule`] names the kind a run uses; [`WarmupCosine`] is the
+//! Gaze2Nav paper's linear warm-up, then cosine annealing ("cosine annealing schedule with a
+//! 4-epoch warm-up", AdamW at 1e-4).
 //!
 //! Stepped per optimiser step, with epochs converted to steps, so the rate moves smoothly within
 //! an epoch. It is a pure function of the step index ([`WarmupCosine::lr_at`]), which makes
@@ -10,6 +11,47 @@
 
 use burn::lr_scheduler::{LrScheduler, LrSchedulerRecord};
 use burn::optim::LearningRate;
+use serde::{Deserialize, Serialize};
+
+/// How the learning rate moves over a run.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Schedule {
+    /// [`WarmupCosine::paper`] over the whole schedule (Gaze2Nav, ViNT).
+    #[default]
+    WarmupCosine,
+    /// The base rate throughout.
+    Constant,
+    /// The base rate halved every `epochs` epochs (Social-LSTM's option, after the Adagrad
+    /// schedule of Lee's trajectory thesis, 2021/22).
+    HalveEvery {
+        /// Epochs between two halvings.
+        epochs: usize,
+    },
+}
+
+impl Schedule {
+    /// The rate at optimiser step `step` (0-based) of epoch `epoch` (1-based), both counted over
+    /// the whole schedule of `total_epochs` epochs of `steps_per_epoch` steps.
+    pub fn lr_at(
+        &self,
+        base_lr: f64,
+        total_epochs: usize,
+        steps_per_epoch: usize,
+        epoch: usize,
+        step: usize,
+    ) -> f64 {
+        match *self {
+            Schedule::WarmupCosine => {
+                WarmupCosine::paper(base_lr, total_epochs, steps_per_epoch).lr_at(step)
+            }
+            Schedule::Constant => base_lr,
+            Schedule::HalveEvery { epochs } => {
+                base_lr * 0.5f64.powi((epoch.saturating_sub(1) / epochs.max(1)) as i32)
+            }
+        }
+    }
+}
 
 /// Warm-up + cosine schedule.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -96,6 +138,20 @@ mod tests {
         for i in 8..19 {
             assert!(s.lr_at(i + 1) <= s.lr_at(i));
         }
+    }
+
+    #[test]
+    fn schedule_kinds() {
+        let w = Schedule::WarmupCosine;
+        close(
+            w.lr_at(1e-4, 10, 2, 1, 3),
+            WarmupCosine::paper(1e-4, 10, 2).lr_at(3),
+        );
+        close(Schedule::Constant.lr_at(3e-3, 10, 2, 7, 13), 3e-3);
+        let h = Schedule::HalveEvery { epochs: 8 };
+        close(h.lr_at(3e-3, 30, 5, 8, 39), 3e-3);
+        close(h.lr_at(3e-3, 30, 5, 9, 40), 1.5e-3);
+        close(h.lr_at(3e-3, 30, 5, 17, 80), 0.75e-3);
     }
 
     #[test]

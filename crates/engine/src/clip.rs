@@ -126,28 +126,3 @@ mod tests {
         assert_eq!(vals::<2>(&g, m.b.id), vec![4.0]);
     }
 }
-
-#[cfg(test)]
-mod model_tests {
-    use super::*;
-    use burn::tensor::{Device, Distribution};
-    use gazenav_models::EfficientNetConfig;
-
-    /// On a real network (small EfficientNet, training mode: BN batch statistics, stochastic
-    /// depth) clipping brings the global norm to the bound: re-measuring the clipped gradients
-    /// gives `max_norm`.
-    #[test]
-    fn clips_an_efficientnet_gradient() {
-        let dev = Device::flex().autodiff();
-        let net = EfficientNetConfig::small()
-            .with_num_classes(Some(3))
-            .init(&dev);
-        let x = Tensor::<4>::random([2, 3, 32, 32], Distribution::Normal(0.0, 1.0), &dev);
-        let loss = net.forward(x).square().mean();
-        let grads = GradientsParams::from_grads(loss.backward(), &net);
-        let (grads, norm) = clip_grad_norm(&net, grads, 1e-3);
-        assert!(norm.is_finite() && norm > 1e-3, "{norm}");
-        let (_, after) = clip_grad_norm(&net, grads, 1e9);
-        assert!((after - 1e-3).abs() < 1e-6, "{after}");
-    }
-}

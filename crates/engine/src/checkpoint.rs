@@ -1,0 +1,177 @@
+//! Weights files and the checkpoint folder.
+//!
+//! # Layout
+//! After every epoch, `DIR/ckpt-<phase>-<epoch>/` (`model.bpk`, `optim.bpk`, `state.json`) is
+//! written whole or not at all ([`gazenav_data::write_dir_atomic`]); then `DIR/latest` (the
+//! checkpoint's name) is replaced atomically, and — when the epoch improved the validation
+//! metric — `DIR/best` too. Only then are checkpoints outside the [`Checkpoints`] policy removed,
+//! so a kill at any point leaves a complete latest checkpoint.
+
+use crate::error::EngineError;
+use crate::fit::FitState;
+use burn::module::Module;
+use burn::optim::ModuleOptimizer;
+use burn::store::{BurnpackStore, ModuleSnapshot};
+use gazenav_data::write_atomic;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Which checkpoints stay on disk: the latest `keep_last` (as burn-train's
+/// `KeepLastNCheckpoints`), and, with `best_by`, the one with the lowest validation value of that
+/// metric (as burn-train's `MetricCheckpointingStrategy`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Checkpoints {
+    /// How many of the most recent checkpoints to keep (at least 1).
+    pub keep_last: usize,
+    /// The validation metric (a key of the task's [`crate::Task::validate`]) whose lowest value
+    /// marks the best checkpoint; `None`: no best checkpoint. An epoch without that metric counts
+    /// as an improvement, so a run without validation keeps its last epoch as the best.
+    pub best_by: Option<String>,
+}
+
+impl Default for Checkpoints {
+    /// The latest checkpoint only.
+    fn default() -> Self {
+        Checkpoints {
+            keep_last: 1,
+            best_by: None,
+        }
+    }
+}
+
+/// Saves module weights to `path` (Burnpack), overwriting it.
+pub fn save_model<M: Module>(m: &M, path: &Path) -> Result<(), EngineError> {
+    // BatchNorm's running statistics are `RunningState`s whose latest update stays pending until
+    // a sync; visiting (saving) reads the synced value only, which would save statistics one
+    // step old. `valid()` syncs every running state in place (the copy is dropped).
+    drop(m.valid());
+    let mut store = BurnpackStore::from_file(path)
+        .auto_extension(false)
+        .overwrite(true);
+    m.save_into(&mut store)
+        .map_err(|e| EngineError::file(path, format!("saving weights: {e}")))
+}
+
+/// Saves weights atomically: under a unique temporary name in the same folder, flushed, then
+/// renamed over `path` (a reader never sees a partial file).
+pub fn save_model_atomic<M: Module>(m: &M, path: &Path) -> Result<(), EngineError> {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let tmp = tempfile::Builder::new()
+        .prefix(".weights.")
+        .suffix(".bpk.tmp")
+        .tempfile_in(dir)
+        .map_err(|e| EngineError::file(dir, e))?
+        .into_temp_path();
+    save_model(m, &tmp)?;
+    std::fs::File::open(&tmp)
+        .and_then(|f| f.sync_all())
+        .map_err(|e| EngineError::file(path, e))?;
+    tmp.persist(path)
+        .map_err(|e| EngineError::file(path, e.error))
+}
+
+/// Loads weights from `path` into `m`; every tensor must match.
+pub fn load_model<M: Module>(mut m: M, path: &Path) -> Result<M, EngineError> {
+    let mut store = BurnpackStore::from_file(path).auto_extension(false);
+    let r = m
+        .load_from(&mut store)
+        .map_err(|e| EngineError::file(path, format!("loading weights: {e}")))?;
+    if !r.missing.is_empty() || !r.errors.is_empty() {
+        return Err(EngineError::file(
+            path,
+            format!(
+                "weights do not match the model: missing {:?}, errors {:?}",
+                r.missing, r.errors
+            ),
+        ));
+    }
+    Ok(m)
+}
+
+/// `ckpt-<phase>-<epoch>` → (phase, epoch).
+fn parse_name(n: &str) -> Option<(usize, usize)> {
+    let rest = n.strip_prefix("ckpt-")?;
+    let (p, e) = rest.split_once('-')?;
+    Some((p.parse().ok()?, e.parse().ok()?))
+}
+
+/// Writes the checkpoint of `st` (weights, optimiser state, state) into `dir`, points `latest`
+/// (and `best` when `is_best`) at it, and removes the checkpoints the policy does not keep.
+pub(crate) fn save_checkpoint<M: Module>(
+    dir: &Path,
+    model: &M,
+    optim: &ModuleOptimizer,
+    st: &FitState,
+    policy: &Checkpoints,
+    is_best: bool,
+) -> Result<(), EngineError> {
+    std::fs::create_dir_all(dir).map_err(|e| EngineError::file(dir, e))?;
+    let name = format!("ckpt-{}-{}", st.phase, st.epoch);
+    let state = serde_json::to_vec_pretty(st).map_err(|e| EngineError::file(dir, e))?;
+    gazenav_data::write_dir_atomic::<_, EngineError>(&dir.join(&name), |tmp| {
+        save_model(model, &tmp.join("model.bpk"))?;
+        let op = tmp.join("optim.bpk");
+        optim
+            .save(&op)
+            .map_err(|e| EngineError::file(&op, format!("saving optimiser state: {e}")))?;
+        std::fs::write(tmp.join("state.json"), &state)
+            .map_err(|e| EngineError::file(tmp.join("state.json"), e))?;
+        Ok(())
+    })?;
+    write_atomic(&dir.join("latest"), name.as_bytes())?;
+    if is_best {
+        write_atomic(&dir.join("best"), name.as_bytes())?;
+    }
+    let best = read_name(&dir.join("best"));
+    let mut all: Vec<(usize, usize, PathBuf, String)> = std::fs::read_dir(dir)
+        .map_err(|e| EngineError::file(dir, e))?
+        .flatten()
+        .filter_map(|e| {
+            let n = e.file_name().to_string_lossy().to_string();
+            parse_name(&n).map(|(p, ep)| (p, ep, e.path(), n))
+        })
+        .collect();
+    // Newest first: by phase, then epoch; the policy keeps the first `keep_last` and the best.
+    all.sort_by_key(|c| std::cmp::Reverse((c.0, c.1)));
+    for (i, (_, _, path, n)) in all.iter().enumerate() {
+        let kept = i < policy.keep_last.max(1) || *n == name || best.as_deref() == Some(n);
+        if !kept {
+            let _ = std::fs::remove_dir_all(path);
+        }
+    }
+    Ok(())
+}
+
+fn read_name(p: &Path) -> Option<String> {
+    std::fs::read_to_string(p)
+        .ok()
+        .map(|s| s.trim().to_string())
+        .filter(|s| !s.is_empty())
+}
+
+fn read_state(ck: &Path) -> Result<FitState, EngineError> {
+    let p = ck.join("state.json");
+    let bytes = std::fs::read(&p).map_err(|e| EngineError::file(&p, e))?;
+    serde_json::from_slice(&bytes).map_err(|e| EngineError::file(&p, e))
+}
+
+/// The latest checkpoint in `dir` if it belongs to `phase`: its folder and state.
+pub fn latest_checkpoint(
+    dir: &Path,
+    phase: usize,
+) -> Result<Option<(PathBuf, FitState)>, EngineError> {
+    let Some(name) = read_name(&dir.join("latest")) else {
+        return Ok(None);
+    };
+    let ck = dir.join(name);
+    let st = read_state(&ck)?;
+    Ok((st.phase == phase).then_some((ck, st)))
+}
+
+/// The weights of the best checkpoint in `dir` (see [`Checkpoints::best_by`]), if there is one.
+pub fn best_model(dir: &Path) -> Option<PathBuf> {
+    read_name(&dir.join("best")).map(|n| dir.join(n).join("model.bpk"))
+}

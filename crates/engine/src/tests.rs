@@ -1,0 +1,191 @@
+//! The engine on a model small enough to reason about: a linear regression `y = w·x + b` with a
+//! known solution, trained through [`fit`] as any gazenav model is.
+
+use crate::*;
+use burn::module::{Module, Param};
+use burn::tensor::{Device, Tensor};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+#[derive(Module, Debug)]
+struct Line {
+    w: Param<Tensor<1>>,
+    b: Param<Tensor<1>>,
+}
+
+impl Line {
+    fn new(dev: &Device) -> Self {
+        let r = Tensor::<1>::random([2], burn::tensor::Distribution::Normal(0.0, 1.0), dev);
+        Line {
+            w: Param::from_tensor(r.clone().slice(0..1)),
+            b: Param::from_tensor(r.slice(1..2)),
+        }
+    }
+}
+
+/// 64 points on y = 3x − 1; batches of 8 in a seeded order; validation = |w − 3|.
+struct Regression {
+    xs: Vec<f32>,
+    nan_at: Option<usize>,
+}
+
+impl Regression {
+    fn new() -> Self {
+        Regression {
+            xs: (0..64).map(|i| i as f32 / 32.0 - 1.0).collect(),
+            nan_at: None,
+        }
+    }
+}
+
+impl Task for Regression {
+    type Model = Line;
+    type Plan = Vec<usize>;
+    type Batch = (Tensor<1>, Tensor<1>, bool);
+
+    fn plan(&self, seed: u64) -> Vec<Vec<usize>> {
+        use rand::seq::SliceRandom;
+        use rand::SeedableRng;
+        let mut order: Vec<usize> = (0..self.xs.len()).collect();
+        order.shuffle(&mut rand_chacha::ChaCha8Rng::seed_from_u64(seed));
+        order.chunks(8).map(|c| c.to_vec()).collect()
+    }
+
+    fn batch(&self, plan: &Vec<usize>, dev: &Device) -> Self::Batch {
+        let x: Vec<f32> = plan.iter().map(|&i| self.xs[i]).collect();
+        let y: Vec<f32> = x.iter().map(|x| 3.0 * x - 1.0).collect();
+        let poisoned = self.nan_at.is_some_and(|i| plan.contains(&i));
+        (
+            Tensor::from_floats(x.as_slice(), dev),
+            Tensor::from_floats(y.as_slice(), dev),
+            poisoned,
+        )
+    }
+
+    fn loss(&self, m: &Line, (x, y, poisoned): &Self::Batch) -> Loss {
+        let pred = x.clone() * m.w.val() + m.b.val();
+        let mut mse = (pred - y.clone()).square().mean();
+        if *poisoned {
+            mse = mse * f32::NAN;
+        }
+        Loss {
+            total: mse.clone(),
+            terms: vec![("mse", mse)],
+        }
+    }
+
+    fn validate(&self, m: &Line) -> BTreeMap<String, f64> {
+        let w = weights(m)[0] as f64;
+        BTreeMap::from([("w_error".to_string(), (w - 3.0).abs())])
+    }
+}
+
+fn cfg(epochs: usize) -> FitConfig {
+    FitConfig {
+        schedule: Schedule::Constant,
+        weight_decay: 0.0,
+        clip: 10.0,
+        seed: 7,
+        ..FitConfig::new(epochs, 0.05)
+    }
+}
+
+/// Burn seeds its CPU RNG process-wide: tests that initialise or train must not interleave.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn run(
+    task: &Regression,
+    c: &FitConfig,
+    dir: &Path,
+    resume: bool,
+) -> Result<(Line, FitState), EngineError> {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dev = Device::flex().autodiff();
+    init_seed(&dev, c.seed, 0);
+    let m = Line::new(&dev);
+    fit(task, m, c, 0, "line", dir, resume, &dev, &mut Quiet)
+}
+
+#[test]
+fn learns_the_line_and_logs_each_term() {
+    let d = tempfile::tempdir().unwrap();
+    let (m, st) = run(&Regression::new(), &cfg(30), d.path(), false).unwrap();
+    let w = weights(&m);
+    assert!(
+        (w[0] - 3.0).abs() < 0.05 && (w[1] + 1.0).abs() < 0.05,
+        "{w:?}"
+    );
+    assert_eq!(st.history.len(), 30);
+    assert_eq!(st.step, 30 * 8);
+    let first = &st.history[0];
+    assert!((first.terms["mse"] - first.loss).abs() < 1e-9);
+    assert!(st.history[29].loss < 1e-3 * first.loss.max(1e-3));
+}
+
+/// Three epochs straight equal two, a stop, and `resume` for the third: the same weights bit
+/// for bit and the same logs (losses), whatever happened in between.
+#[test]
+fn resume_equals_uninterrupted() {
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let t = Regression::new();
+    let (ma, sa) = run(&t, &cfg(3), a.path(), false).unwrap();
+    run(&t, &cfg(2), b.path(), false).unwrap();
+    let (mb, sb) = run(&t, &cfg(3), b.path(), true).unwrap();
+    assert_eq!(weights(&ma), weights(&mb));
+    let losses = |s: &FitState| s.history.iter().map(|l| l.loss).collect::<Vec<_>>();
+    assert_eq!(losses(&sa), losses(&sb));
+    assert_eq!(sa.step, sb.step);
+}
+
+/// keep_last = 2 keeps the two newest checkpoints; best_by keeps the best one besides.
+#[test]
+fn checkpoint_policy_keeps_last_and_best() {
+    let d = tempfile::tempdir().unwrap();
+    let c = FitConfig {
+        checkpoints: Checkpoints {
+            keep_last: 2,
+            best_by: Some("w_error".into()),
+        },
+        ..cfg(5)
+    };
+    let (_, st) = run(&Regression::new(), &c, d.path(), false).unwrap();
+    let mut names: Vec<String> = std::fs::read_dir(d.path())
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().to_string())
+        .filter(|n| n.starts_with("ckpt-"))
+        .collect();
+    names.sort();
+    let (best, best_epoch) = st.best.unwrap();
+    let errs: Vec<f64> = st.history.iter().map(|l| l.val["w_error"]).collect();
+    let min = errs.iter().cloned().fold(f64::INFINITY, f64::min);
+    assert_eq!(best, min);
+    let mut expect = vec![
+        "ckpt-0-4".to_string(),
+        "ckpt-0-5".to_string(),
+        format!("ckpt-0-{best_epoch}"),
+    ];
+    expect.sort();
+    expect.dedup();
+    assert_eq!(names, expect);
+    assert_eq!(
+        checkpoint::best_model(d.path()).unwrap(),
+        d.path().join(format!("ckpt-0-{best_epoch}/model.bpk"))
+    );
+}
+
+/// A NaN loss stops the run with an error that names the run, the epoch and the batch.
+#[test]
+fn a_nan_loss_is_an_error_naming_epoch_and_batch() {
+    let d = tempfile::tempdir().unwrap();
+    let t = Regression {
+        nan_at: Some(5),
+        ..Regression::new()
+    };
+    let e = run(&t, &cfg(2), d.path(), false).unwrap_err();
+    let msg = e.to_string();
+    assert!(
+        msg.starts_with("line: loss is NaN at epoch 1, batch "),
+        "{msg}"
+    );
+}
