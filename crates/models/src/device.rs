@@ -13,16 +13,27 @@ pub enum DeviceChoice {
     Wgpu,
 }
 
+/// Why a device could not be chosen or made.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum DeviceError {
+    /// The name is none of `flex`, `cuda[:N]`, `wgpu`.
+    #[error("unknown device {0:?} (flex, cuda[:N], wgpu)")]
+    Unknown(String),
+    /// The device exists but this build lacks the cargo feature of its backend.
+    #[error("this gazenav was built without the `{0}` feature")]
+    NotBuilt(&'static str),
+}
+
 impl std::str::FromStr for DeviceChoice {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = DeviceError;
+    fn from_str(s: &str) -> Result<Self, DeviceError> {
         match s {
             "flex" | "cpu" => Ok(DeviceChoice::Flex),
             "wgpu" => Ok(DeviceChoice::Wgpu),
             "cuda" => Ok(DeviceChoice::Cuda(0)),
             _ => match s.strip_prefix("cuda:").and_then(|i| i.parse().ok()) {
                 Some(i) => Ok(DeviceChoice::Cuda(i)),
-                None => Err(format!("unknown device {s:?} (flex, cuda[:N], wgpu)")),
+                None => Err(DeviceError::Unknown(s.to_string())),
             },
         }
     }
@@ -30,24 +41,22 @@ impl std::str::FromStr for DeviceChoice {
 
 impl DeviceChoice {
     /// The Burn device, or an error naming the cargo feature this build lacks.
-    pub fn device(self) -> Result<Device, String> {
+    pub fn device(self) -> Result<Device, DeviceError> {
         match self {
             DeviceChoice::Flex => Ok(Device::flex()),
             #[cfg(feature = "cuda")]
             DeviceChoice::Cuda(i) => Ok(Device::cuda(i)),
             #[cfg(not(feature = "cuda"))]
-            DeviceChoice::Cuda(_) => {
-                Err("this gazenav was built without the `cuda` feature".into())
-            }
+            DeviceChoice::Cuda(_) => Err(DeviceError::NotBuilt("cuda")),
             #[cfg(feature = "wgpu")]
             DeviceChoice::Wgpu => Ok(Device::wgpu(Default::default())),
             #[cfg(not(feature = "wgpu"))]
-            DeviceChoice::Wgpu => Err("this gazenav was built without the `wgpu` feature".into()),
+            DeviceChoice::Wgpu => Err(DeviceError::NotBuilt("wgpu")),
         }
     }
 
     /// The same device with automatic differentiation, for training.
-    pub fn training_device(self) -> Result<Device, String> {
+    pub fn training_device(self) -> Result<Device, DeviceError> {
         self.device().map(|d| d.autodiff())
     }
 }
@@ -61,7 +70,19 @@ mod tests {
     fn parses_names() {
         assert_eq!("flex".parse::<DeviceChoice>(), Ok(DeviceChoice::Flex));
         assert_eq!("cuda:1".parse::<DeviceChoice>(), Ok(DeviceChoice::Cuda(1)));
-        assert!("tpu".parse::<DeviceChoice>().is_err());
+        let e = "tpu".parse::<DeviceChoice>().unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "unknown device \"tpu\" (flex, cuda[:N], wgpu)"
+        );
+    }
+
+    #[cfg(not(feature = "cuda"))]
+    #[test]
+    fn a_missing_backend_names_its_feature() {
+        let e = DeviceChoice::Cuda(0).device().unwrap_err();
+        assert_eq!(e, DeviceError::NotBuilt("cuda"));
+        assert!(e.to_string().contains("`cuda` feature"), "{e}");
     }
 
     /// d/dx Σ x² = 2x on the training device: the autodiff backend is wired in.
