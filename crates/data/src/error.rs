@@ -105,6 +105,49 @@ impl DataError {
     }
 }
 
+/// A name (command-line value, file field) that is none of the accepted ones.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown {what} {name:?} ({expected})")]
+pub struct UnknownName {
+    /// What the name should have named, e.g. `scenario` or `time unit`.
+    pub what: &'static str,
+    /// The name as given.
+    pub name: String,
+    /// The accepted names, comma-separated, for the message.
+    pub expected: &'static str,
+}
+
+impl UnknownName {
+    /// `name` is not a valid `what`; `expected` lists the valid ones.
+    pub fn new(what: &'static str, name: &str, expected: &'static str) -> Self {
+        UnknownName {
+            what,
+            name: name.to_string(),
+            expected,
+        }
+    }
+}
+
+/// A timestamp that does not come strictly after the one before it ([`MonotonicCheck`]). The
+/// caller wraps it with the file and line or record ([`DataError::line`], [`DataError::record`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum OrderError {
+    /// The same timestamp twice in a row.
+    #[error("duplicated timestamp {t_ns} ns")]
+    Duplicate {
+        /// The repeated timestamp, ns.
+        t_ns: i64,
+    },
+    /// A timestamp earlier than the one before it.
+    #[error("non-monotonic timestamp {t_ns} ns after {prev_ns} ns")]
+    Backwards {
+        /// The offending timestamp, ns.
+        t_ns: i64,
+        /// The timestamp before it, ns.
+        prev_ns: i64,
+    },
+}
+
 /// Checks that timestamps are strictly increasing, one at a time, so streams can be validated
 /// while they are read.
 #[derive(Debug, Default, Clone)]
@@ -113,17 +156,52 @@ pub struct MonotonicCheck {
 }
 
 impl MonotonicCheck {
-    /// Returns a message if `t` does not come strictly after the previous timestamp.
-    pub fn check(&mut self, t: i64) -> std::result::Result<(), String> {
+    /// Accepts `t` if it comes strictly after the previous timestamp; otherwise says how it
+    /// breaks the order (and keeps the previous timestamp as the reference).
+    pub fn check(&mut self, t: i64) -> std::result::Result<(), OrderError> {
         if let Some(prev) = self.last {
             if t == prev {
-                return Err(format!("duplicated timestamp {t} ns"));
+                return Err(OrderError::Duplicate { t_ns: t });
             }
             if t < prev {
-                return Err(format!("non-monotonic timestamp {t} ns after {prev} ns"));
+                return Err(OrderError::Backwards {
+                    t_ns: t,
+                    prev_ns: prev,
+                });
             }
         }
         self.last = Some(t);
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn order_errors_say_which_timestamps() {
+        let mut c = MonotonicCheck::default();
+        c.check(10).unwrap();
+        assert_eq!(
+            c.check(10).unwrap_err().to_string(),
+            "duplicated timestamp 10 ns"
+        );
+        assert_eq!(
+            c.check(5).unwrap_err().to_string(),
+            "non-monotonic timestamp 5 ns after 10 ns"
+        );
+        c.check(11).unwrap();
+        let e = DataError::line("g.csv", 4, c.check(3).unwrap_err().to_string());
+        assert_eq!(
+            e.to_string(),
+            "g.csv: line 4: non-monotonic timestamp 3 ns after 11 ns"
+        );
+    }
+
+    #[test]
+    fn unknown_names_list_the_valid_ones() {
+        let e = UnknownName::new("time unit", "h", "ns, us, ms, s");
+        assert_eq!(e.to_string(), "unknown time unit \"h\" (ns, us, ms, s)");
     }
 }

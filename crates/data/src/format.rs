@@ -65,7 +65,7 @@ impl Stream {
         if let Some(t) = t_ns {
             self.order
                 .check(t)
-                .map_err(|m| DataError::record(&self.path, self.count, m))?;
+                .map_err(|m| DataError::record(&self.path, self.count, m.to_string()))?;
         }
         self.touch()?;
         let w = self.out.as_mut().expect("opened");
@@ -430,7 +430,7 @@ impl Recording {
             };
             order
                 .check(f.t_ns)
-                .map_err(|m| DataError::line(&path, n, m))?;
+                .map_err(|m| DataError::line(&path, n, m.to_string()))?;
             out.push(f);
         }
         Ok(out)
@@ -449,7 +449,7 @@ impl Recording {
             let t_ns: i64 = field(&path, n, "t_ns", p[0])?;
             order
                 .check(t_ns)
-                .map_err(|m| DataError::line(&path, n, m))?;
+                .map_err(|m| DataError::line(&path, n, m.to_string()))?;
             let x: Option<f64> = opt_field(&path, n, "x_px", p[1])?;
             let y: Option<f64> = opt_field(&path, n, "y_px", p[2])?;
             let point = match (x, y) {
@@ -499,7 +499,7 @@ impl Recording {
             let t_ns = field(&path, n, "t_ns", p[0])?;
             order
                 .check(t_ns)
-                .map_err(|m| DataError::line(&path, n, m))?;
+                .map_err(|m| DataError::line(&path, n, m.to_string()))?;
             let x_m = finite(&path, n, "x_m", field(&path, n, "x_m", p[1])?)?;
             let y_m = finite(&path, n, "y_m", field(&path, n, "y_m", p[2])?)?;
             out.push(Position { t_ns, x_m, y_m });
@@ -579,7 +579,7 @@ impl Recording {
             line += 1;
             order
                 .check(fi.t_ns)
-                .map_err(|m| DataError::line(&path, line, m))?;
+                .map_err(|m| DataError::line(&path, line, m.to_string()))?;
             for inst in &fi.instances {
                 Rle::from_json(&inst.mask)
                     .map_err(|m| DataError::line(&path, line, format!("mask: {m}")))?;

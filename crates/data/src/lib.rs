@@ -18,7 +18,7 @@ pub mod video;
 
 pub use atomic::{write_atomic, write_atomic_with, write_dir_atomic};
 pub use camera::Camera;
-pub use error::{DataError, Result};
+pub use error::{DataError, Result, UnknownName};
 pub use format::{open_dataset, Recording, RecordingWriter};
 pub use rle::Rle;
 pub use types::*;

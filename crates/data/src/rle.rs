@@ -17,6 +17,37 @@ pub struct Rle {
     pub counts: Vec<u32>,
 }
 
+/// Why an RLE does not decode (the caller adds the file and the annotation).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum RleError {
+    /// The compressed string ends inside a run length.
+    #[error("truncated RLE string")]
+    Truncated,
+    /// A character outside pycocotools' alphabet (`'0'` to `'o'`).
+    #[error("invalid RLE character {0:?}")]
+    Character(char),
+    /// A decoded run length below zero or above `u32::MAX`.
+    #[error("invalid run length {0}")]
+    RunLength(i64),
+    /// The runs do not add up to the mask's `height × width` pixels.
+    #[error("RLE covers {covered} pixels, size {height}x{width} needs {}", u64::from(*.height) * u64::from(*.width))]
+    Size {
+        /// Pixels the runs cover.
+        covered: u64,
+        /// Mask height from `size`.
+        height: u32,
+        /// Mask width from `size`.
+        width: u32,
+    },
+}
+
+/// For callers that still collect errors as plain messages (`Result<_, String>`) and use `?`.
+impl From<RleError> for String {
+    fn from(e: RleError) -> String {
+        e.to_string()
+    }
+}
+
 /// The JSON form written to files: compressed string counts, as pycocotools.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct RleJson {
@@ -197,7 +228,7 @@ impl Rle {
     }
 
     /// Parses pycocotools' compressed string.
-    pub fn from_string_counts(s: &str, height: u32, width: u32) -> Result<Rle, String> {
+    pub fn from_string_counts(s: &str, height: u32, width: u32) -> Result<Rle, RleError> {
         let bytes = s.as_bytes();
         let mut counts: Vec<u32> = Vec::new();
         let mut p = 0;
@@ -207,11 +238,11 @@ impl Rle {
             let mut more = true;
             while more {
                 if p >= bytes.len() {
-                    return Err("truncated RLE string".into());
+                    return Err(RleError::Truncated);
                 }
                 let c = bytes[p] as i64 - 48;
                 if !(0..64).contains(&c) {
-                    return Err(format!("invalid RLE character {:?}", bytes[p] as char));
+                    return Err(RleError::Character(bytes[p] as char));
                 }
                 x |= (c & 0x1f) << (5 * k);
                 more = c & 0x20 != 0;
@@ -226,16 +257,17 @@ impl Rle {
                 x += counts[i - 2] as i64;
             }
             if x < 0 || x > u32::MAX as i64 {
-                return Err(format!("invalid run length {x}"));
+                return Err(RleError::RunLength(x));
             }
             counts.push(x as u32);
         }
         let total: u64 = counts.iter().map(|&c| c as u64).sum();
         if total != height as u64 * width as u64 {
-            return Err(format!(
-                "RLE covers {total} pixels, size {height}x{width} needs {}",
-                height as u64 * width as u64
-            ));
+            return Err(RleError::Size {
+                covered: total,
+                height,
+                width,
+            });
         }
         Ok(Rle {
             height,
@@ -253,17 +285,18 @@ impl Rle {
     }
 
     /// From either JSON form.
-    pub fn from_json(j: &RleJson) -> Result<Rle, String> {
+    pub fn from_json(j: &RleJson) -> Result<Rle, RleError> {
         let [h, w] = j.size;
         match &j.counts {
             RleCounts::Compressed(s) => Rle::from_string_counts(s, h, w),
             RleCounts::Plain(c) => {
                 let total: u64 = c.iter().map(|&c| c as u64).sum();
                 if total != h as u64 * w as u64 {
-                    return Err(format!(
-                        "RLE covers {total} pixels, size {h}x{w} needs {}",
-                        h as u64 * w as u64
-                    ));
+                    return Err(RleError::Size {
+                        covered: total,
+                        height: h,
+                        width: w,
+                    });
                 }
                 Ok(Rle {
                     height: h,
@@ -336,7 +369,30 @@ mod tests {
         };
         let s = rle.to_string_counts();
         assert_eq!(Rle::from_string_counts(&s, 480, 640).unwrap(), rle);
-        assert!(Rle::from_string_counts(&s, 480, 641).is_err());
+        assert_eq!(
+            Rle::from_string_counts(&s, 480, 641)
+                .unwrap_err()
+                .to_string(),
+            "RLE covers 307200 pixels, size 480x641 needs 307680"
+        );
+    }
+
+    #[test]
+    fn malformed_strings_say_what_is_wrong() {
+        assert_eq!(
+            Rle::from_string_counts("3\u{7f}", 1, 3),
+            Err(RleError::Character('\u{7f}'))
+        );
+        // '`' (48 + 48) has the continuation bit set and nothing follows.
+        assert_eq!(Rle::from_string_counts("`", 1, 1), Err(RleError::Truncated));
+        let plain = RleJson {
+            size: [2, 2],
+            counts: RleCounts::Plain(vec![1, 2]),
+        };
+        assert_eq!(
+            Rle::from_json(&plain).unwrap_err().to_string(),
+            "RLE covers 3 pixels, size 2x2 needs 4"
+        );
     }
 }
 

@@ -43,15 +43,17 @@ impl Scenario {
 }
 
 impl std::str::FromStr for Scenario {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = crate::error::UnknownName;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s.to_ascii_lowercase().as_str() {
             "following" => Ok(Scenario::Following),
             "overtaking" => Ok(Scenario::Overtaking),
             "crossing" => Ok(Scenario::Crossing),
             "other" => Ok(Scenario::Other),
-            _ => Err(format!(
-                "unknown scenario {s:?} (following, overtaking, crossing, other)"
+            _ => Err(crate::error::UnknownName::new(
+                "scenario",
+                s,
+                "following, overtaking, crossing, other",
             )),
         }
     }

@@ -153,7 +153,7 @@ impl SampleReader {
         })?;
         self.order
             .check(t_ns)
-            .map_err(|m| DataError::line(&self.path, n, m))?;
+            .map_err(|m| DataError::line(&self.path, n, m.to_string()))?;
         let coord = |s: &str, name: &str| -> Result<Option<f64>> {
             if s.is_empty() {
                 return Ok(None);

@@ -21,12 +21,16 @@ pub enum FrameMatch {
 }
 
 impl std::str::FromStr for FrameMatch {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
+    type Err = crate::error::UnknownName;
+    fn from_str(s: &str) -> std::result::Result<Self, Self::Err> {
         match s {
             "index" => Ok(FrameMatch::Index),
             "timestamp" => Ok(FrameMatch::Timestamp),
-            _ => Err(format!("unknown frame match {s:?} (index, timestamp)")),
+            _ => Err(crate::error::UnknownName::new(
+                "frame match",
+                s,
+                "index, timestamp",
+            )),
         }
     }
 }

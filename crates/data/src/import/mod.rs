@@ -44,12 +44,16 @@ pub enum GazeStream {
 }
 
 impl std::str::FromStr for GazeStream {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
+    type Err = crate::error::UnknownName;
+    fn from_str(s: &str) -> std::result::Result<Self, Self::Err> {
         match s {
             "200hz" => Ok(GazeStream::Prefer200Hz),
             "realtime" => Ok(GazeStream::Realtime),
-            _ => Err(format!("unknown gaze stream {s:?} (200hz, realtime)")),
+            _ => Err(crate::error::UnknownName::new(
+                "gaze stream",
+                s,
+                "200hz, realtime",
+            )),
         }
     }
 }

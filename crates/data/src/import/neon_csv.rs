@@ -119,7 +119,7 @@ fn import_imu(path: &Path, w: &mut RecordingWriter) -> Result<()> {
     let mut order = MonotonicCheck::default();
     while c.next_row()? {
         let t_ns = c.parse_ns(t)?;
-        order.check(t_ns).map_err(|m| c.error(m))?;
+        order.check(t_ns).map_err(|m| c.error(m.to_string()))?;
         let v: Vec<f32> = cols
             .iter()
             .map(|&i| c.parse_finite(i).map(|v| v as f32))
@@ -172,7 +172,7 @@ pub fn import(dir: &Path, dataset: &Path, opts: &ImportOptions) -> Result<PathBu
         let mut order = MonotonicCheck::default();
         while c.next_row()? {
             let t_ns = c.parse_ns(t)?;
-            order.check(t_ns).map_err(|m| c.error(m))?;
+            order.check(t_ns).map_err(|m| c.error(m.to_string()))?;
             frames.push(FrameStamp {
                 index: frames.len() as u32,
                 t_ns,
@@ -235,7 +235,7 @@ pub fn import(dir: &Path, dataset: &Path, opts: &ImportOptions) -> Result<PathBu
     let mut order = MonotonicCheck::default();
     while c.next_row()? {
         let t = c.parse_ns(ti)?;
-        order.check(t).map_err(|m| c.error(m))?;
+        order.check(t).map_err(|m| c.error(m.to_string()))?;
         let x: Option<f64> = c.parse_opt(xi)?;
         let y: Option<f64> = c.parse_opt(yi)?;
         let point = match (x, y) {

@@ -437,7 +437,7 @@ fn import_imu(dir: &Path, w: &mut RecordingWriter) -> Result<usize> {
             let t = layout.get_i64(rec, "timestamp_ns");
             order
                 .check(t)
-                .map_err(|m| DataError::record(&raw_path, i, m))?;
+                .map_err(|m| DataError::record(&raw_path, i, m.to_string()))?;
             let g = |k| layout.get_f64(rec, k) as f32;
             w.imu(&ImuSample {
                 t_ns: t,

@@ -31,16 +31,33 @@ impl TimeUnit {
 }
 
 impl std::str::FromStr for TimeUnit {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
+    type Err = crate::error::UnknownName;
+    fn from_str(s: &str) -> std::result::Result<Self, Self::Err> {
         Ok(match s {
             "ns" => TimeUnit::Ns,
             "us" => TimeUnit::Us,
             "ms" => TimeUnit::Ms,
             "s" => TimeUnit::S,
-            _ => return Err(format!("unknown time unit {s:?} (ns, us, ms, s)")),
+            _ => {
+                return Err(crate::error::UnknownName::new(
+                    "time unit",
+                    s,
+                    "ns, us, ms, s",
+                ))
+            }
         })
     }
+}
+
+/// A malformed column mapping ([`PositionsCsv::with_mapping`]).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum MappingError {
+    /// A comma-separated part is not of the form `key=column`.
+    #[error("column mapping {0:?}: expected key=column")]
+    NotKeyValue(String),
+    /// A key other than `t`, `x` or `y`.
+    #[error("column mapping: unknown key {0:?} (t, x, y)")]
+    UnknownKey(String),
 }
 
 /// How to read a position log.
@@ -77,17 +94,17 @@ impl PositionsCsv {
     }
 
     /// Applies a mapping such as `t=time,x=pos_x,y=pos_y`.
-    pub fn with_mapping(mut self, mapping: &str) -> std::result::Result<Self, String> {
+    pub fn with_mapping(mut self, mapping: &str) -> std::result::Result<Self, MappingError> {
         for part in mapping.split(',').filter(|p| !p.trim().is_empty()) {
             let (k, v) = part
                 .split_once('=')
-                .ok_or_else(|| format!("column mapping {part:?}: expected key=column"))?;
+                .ok_or_else(|| MappingError::NotKeyValue(part.to_string()))?;
             let v = Some(v.trim().to_string());
             match k.trim() {
                 "t" => self.t_col = v,
                 "x" => self.x_col = v,
                 "y" => self.y_col = v,
-                other => return Err(format!("column mapping: unknown key {other:?} (t, x, y)")),
+                other => return Err(MappingError::UnknownKey(other.to_string())),
             }
         }
         Ok(self)
@@ -118,7 +135,7 @@ impl PositionsCsv {
             } else {
                 (c.parse_finite(t)? * self.unit.ns_per_unit()).round() as i64
             } + self.clock_offset_ns;
-            order.check(t_ns).map_err(|m| c.error(m))?;
+            order.check(t_ns).map_err(|m| c.error(m.to_string()))?;
             let p = Position {
                 t_ns,
                 x_m: c.parse_finite(x)? * self.scale,
@@ -136,5 +153,31 @@ impl PositionsCsv {
     /// Streams the positions into a recording.
     pub fn import_into(&self, w: &mut RecordingWriter) -> Result<usize> {
         self.for_each(|p| w.position(&p))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mapping_errors_name_the_part_or_key() {
+        let e = PositionsCsv::new("p.csv")
+            .with_mapping("t=time,xpos")
+            .unwrap_err();
+        assert_eq!(e, MappingError::NotKeyValue("xpos".into()));
+        assert_eq!(
+            e.to_string(),
+            "column mapping \"xpos\": expected key=column"
+        );
+        let e = PositionsCsv::new("p.csv")
+            .with_mapping("z=height")
+            .unwrap_err();
+        assert_eq!(e.to_string(), "column mapping: unknown key \"z\" (t, x, y)");
+        assert!("h"
+            .parse::<TimeUnit>()
+            .unwrap_err()
+            .to_string()
+            .contains("\"h\""));
     }
 }

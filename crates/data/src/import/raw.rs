@@ -249,7 +249,7 @@ impl TimeReader {
                 let t = i64::from_le_bytes(b.try_into().unwrap());
                 self.order
                     .check(t)
-                    .map_err(|m| DataError::record(&path, i, m))?;
+                    .map_err(|m| DataError::record(&path, i, m.to_string()))?;
                 Ok(Some(t))
             }
         }
