@@ -13,6 +13,7 @@ pub mod samples;
 pub mod shared;
 pub mod summary;
 pub mod sync;
+pub mod time;
 pub mod types;
 pub mod video;
 

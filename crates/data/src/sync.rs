@@ -117,7 +117,7 @@ pub fn synchronise_streams(
     for k in 0..n {
         let t = t0 + k as i64 * step_ns;
         // Frame.
-        let frame = crate::import::coco::nearest_frame(frames, t).and_then(|i| {
+        let frame = crate::time::nearest_frame(frames, t).and_then(|i| {
             let f = frames[i];
             ((f.t_ns - t).abs() as f64 <= frame_dt.max(1.0)).then_some(f.index)
         });

@@ -210,24 +210,9 @@ impl CocoImport {
     }
 }
 
-/// Index of the frame nearest in time to `t` (frames sorted by time).
-pub fn nearest_frame(frames: &[FrameStamp], t: i64) -> Option<usize> {
-    if frames.is_empty() {
-        return None;
-    }
-    let i = frames.partition_point(|f| f.t_ns < t);
-    if i == 0 {
-        return Some(0);
-    }
-    if i == frames.len() {
-        return Some(frames.len() - 1);
-    }
-    Some(if (frames[i].t_ns - t) < (t - frames[i - 1].t_ns) {
-        i
-    } else {
-        i - 1
-    })
-}
+/// Moved to [`crate::time::nearest_frame`] (the synchronisation uses it too); kept here so that
+/// existing paths keep working.
+pub use crate::time::nearest_frame;
 
 /// Attaches COCO instances to an existing recording, replacing its `instances.jsonl`
 /// atomically (written beside it, then renamed). Returns the number of instances.
