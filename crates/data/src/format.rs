@@ -266,6 +266,10 @@ impl RecordingWriter {
         ] {
             s.close()?;
         }
+        // Not `crate::write_dir_atomic`: that fills a folder inside one closure, while this
+        // writer streams into its work folder across many calls (and hands the folder out through
+        // `work_dir`, e.g. for the simulator's `intent.csv`). The work folder is already a
+        // complete recording here, so moving it into place is the same rename-aside-and-swap.
         let meta_path = self.tmp_dir.join(files::META);
         let json = serde_json::to_string_pretty(&self.meta).expect("serialisable");
         fs::write(&meta_path, json + "\n").map_err(|e| DataError::io(&meta_path, e))?;

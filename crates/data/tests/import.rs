@@ -518,6 +518,12 @@ fn coco_rle_instances_attach_by_index() {
         "{err}"
     );
     assert_eq!(plain.instances().unwrap(), inst);
+    // Neither the successful nor the failed attach leaves a temporary file behind.
+    assert!(!std::fs::read_dir(&plain.dir).unwrap().any(|e| e
+        .unwrap()
+        .file_name()
+        .to_string_lossy()
+        .contains(".tmp")));
     let err = import_one(
         &shared_gaze().join("neon_demo_recording"),
         &tmp.path().join("ds2"),

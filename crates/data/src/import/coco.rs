@@ -215,36 +215,32 @@ impl CocoImport {
 pub use crate::time::nearest_frame;
 
 /// Attaches COCO instances to an existing recording, replacing its `instances.jsonl`
-/// atomically (written beside it, then renamed). Returns the number of instances.
+/// atomically ([`crate::write_atomic_with`]). Returns the number of instances.
 pub fn attach_to_recording(rec: &crate::format::Recording, coco: &CocoImport) -> Result<usize> {
-    use std::io::Write;
     let frames = rec.frames()?;
     let per_frame = coco.read(&frames)?;
     let final_path = rec.path(crate::format::files::INSTANCES);
-    let tmp = final_path.with_extension(format!("jsonl.tmp-{}", std::process::id()));
-    let result = (|| {
-        let f = std::fs::File::create(&tmp).map_err(|e| DataError::io(&tmp, e))?;
-        let mut w = std::io::BufWriter::new(f);
-        let mut n = 0;
-        for (frame, instances) in per_frame {
+    // Every frame is checked before anything is written, so a bad file leaves the old one.
+    let lines = per_frame
+        .into_iter()
+        .map(|(frame, instances)| {
             let t_ns = frames.get(frame as usize).map(|f| f.t_ns).ok_or_else(|| {
                 DataError::file(&coco.path, format!("frame {frame} beyond the recording"))
             })?;
-            n += instances.len();
-            let line = serde_json::to_string(&FrameInstances {
+            Ok(FrameInstances {
                 frame,
                 t_ns,
                 instances,
             })
-            .expect("serialisable");
-            writeln!(w, "{line}").map_err(|e| DataError::io(&tmp, e))?;
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let n = lines.iter().map(|l| l.instances.len()).sum();
+    crate::atomic::write_atomic_with(&final_path, |w| {
+        for l in &lines {
+            let line = serde_json::to_string(l).expect("serialisable");
+            writeln!(w, "{line}")?;
         }
-        w.flush().map_err(|e| DataError::io(&tmp, e))?;
-        std::fs::rename(&tmp, &final_path).map_err(|e| DataError::io(&final_path, e))?;
-        Ok(n)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+        Ok(())
+    })?;
+    Ok(n)
 }
