@@ -7,6 +7,7 @@
 //! moves the ego: it relaxes towards the commanded velocity like any Social Force walker and is
 //! pushed by walls, obstacles and bodies, so no controller can walk through people.
 
+pub use crate::gaze_obs::GazeObs;
 use crate::geom::{wrap_angle, V2};
 use crate::intent::{Intent, LookRequest};
 use crate::scene::Scene;
@@ -47,19 +48,6 @@ pub struct PedObs {
     pub vel: V2,
     /// Visible pixels in the frame.
     pub pixels: u32,
-}
-
-/// Where the gaze is.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct GazeObs {
-    /// The pedestrian being fixated, if any.
-    pub fixated: Option<u32>,
-    /// When the current fixation started, s.
-    pub onset_s: f64,
-    /// Current gaze point in pixels, if not blinking.
-    pub point_px: Option<(f64, f64)>,
-    /// The anticipatory fixation being made now: the id of the [`LookRequest`] it serves.
-    pub look: Option<u32>,
 }
 
 /// Everything a controller may use at one control step.

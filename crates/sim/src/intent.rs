@@ -23,7 +23,7 @@
 //! Every control step the current intent is recorded (`intent.csv`, see `docs/format.md`), so
 //! the ground truth of each latent choice is in the recording.
 
-use crate::ego::GazeObs;
+use crate::gaze_obs::GazeObs;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};

@@ -14,6 +14,7 @@ pub mod config;
 pub mod crowd;
 pub mod ego;
 pub mod gaze;
+pub mod gaze_obs;
 pub mod geom;
 pub mod head;
 pub mod intent;
