@@ -2,6 +2,7 @@
 //! speed, pedestrians in view, fixations on people, saccade rate, and whether gaze leads the
 //! walker's turns (GazeNav Fig. 4c). Used by the tests and `docs/sim.md`.
 
+use gazenav_data::time::{nearest_frame_by, Tie};
 use gazenav_data::{EventKind, FrameStamp, Recording, Rle};
 
 /// Table-1-style statistics of one recording.
@@ -66,19 +67,10 @@ fn track(rec: &Recording) -> anyhow::Result<Track> {
     })
 }
 
-fn nearest_frame(frames: &[FrameStamp], t: i64) -> usize {
-    match frames.binary_search_by_key(&t, |f| f.t_ns) {
-        Ok(i) => i,
-        Err(0) => 0,
-        Err(i) if i >= frames.len() => frames.len() - 1,
-        Err(i) => {
-            if t - frames[i - 1].t_ns < frames[i].t_ns - t {
-                i - 1
-            } else {
-                i
-            }
-        }
-    }
+/// The frame nearest to an event's midpoint (a tie goes to the later frame, as these statistics
+/// have always counted); None for a recording without frames.
+fn event_frame(frames: &[FrameStamp], start_ns: i64, end_ns: i64) -> Option<usize> {
+    nearest_frame_by(frames, (start_ns + end_ns) / 2, Tie::Later)
 }
 
 fn wrap(a: f64) -> f64 {
@@ -146,8 +138,8 @@ pub fn recording_stats(rec: &Recording) -> anyhow::Result<RecordingStats> {
     let on = fix
         .iter()
         .filter(|e| {
-            let f = nearest_frame(&frames, (e.start_ns + e.end_ns) / 2);
-            hit(&masks[f], e.point.expect("filtered")).is_some()
+            event_frame(&frames, e.start_ns, e.end_ns)
+                .is_some_and(|f| hit(&masks[f], e.point.expect("filtered")).is_some())
         })
         .count();
     let count = |k: EventKind| events.iter().filter(|e| e.kind == k).count() as f64;
@@ -179,7 +171,9 @@ pub fn gaze_leads_heading(recs: &[Recording]) -> anyhow::Result<GazeLead> {
             .filter(|e| e.kind == EventKind::Fixation)
         {
             let Some(p) = e.point else { continue };
-            let f = nearest_frame(&frames, (e.start_ns + e.end_ns) / 2);
+            let Some(f) = event_frame(&frames, e.start_ns, e.end_ns) else {
+                continue;
+            };
             let Some((_, _, Some(vel))) = hit(&masks[f], p) else {
                 continue;
             };
