@@ -13,6 +13,7 @@ pub mod behaviour;
 pub mod config;
 pub mod crowd;
 pub mod ego;
+pub mod error;
 pub mod gaze;
 pub mod gaze_obs;
 pub mod geom;
@@ -31,6 +32,7 @@ pub mod world;
 
 pub use config::SimConfig;
 pub use ego::{Command, Controller, Observation};
+pub use error::{Result, SimError};
 pub use intent::GazeWorld;
 pub use preset::{plan, plan_in, preset_default, preset_default_in, simulate_dataset, DatasetSpec};
 pub use record::simulate_recording;

@@ -1,5 +1,6 @@
 //! Drawing a frame with its instance masks and the gaze point, for documentation and checks.
 
+use crate::error::Result;
 use gazenav_data::{Recording, Rle};
 use image::{Rgb, RgbImage};
 
@@ -19,7 +20,7 @@ fn track_color(id: u32) -> [f32; 3] {
 
 /// Frame `index` of `rec`, enlarged `scale` times, with every instance mask tinted by its
 /// track id and the gaze sample nearest the frame time drawn as a red ring with a white centre.
-pub fn overlay_frame(rec: &Recording, index: u32, scale: u32) -> anyhow::Result<RgbImage> {
+pub fn overlay_frame(rec: &Recording, index: u32, scale: u32) -> Result<RgbImage> {
     let img = rec.frame_image(index)?;
     let frames = rec.frames()?;
     let t = frames

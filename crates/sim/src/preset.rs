@@ -103,7 +103,7 @@ pub fn simulate_dataset(
     out: &Path,
     plan: &[PlannedRecording],
     progress: &mut dyn FnMut(f64, f64),
-) -> anyhow::Result<Vec<PathBuf>> {
+) -> crate::Result<Vec<PathBuf>> {
     let total: f64 = plan.iter().map(|p| p.config.duration_s).sum();
     let mut done = 0.0;
     let mut dirs = Vec::new();
@@ -136,7 +136,7 @@ pub fn preset_default(
     out_dir: &Path,
     seed: u64,
     progress: &mut dyn FnMut(f64, f64),
-) -> anyhow::Result<Vec<PathBuf>> {
+) -> crate::Result<Vec<PathBuf>> {
     simulate_dataset(out_dir, &plan(&default_spec(seed)), progress)
 }
 
@@ -146,7 +146,7 @@ pub fn preset_default_in(
     seed: u64,
     world: GazeWorld,
     progress: &mut dyn FnMut(f64, f64),
-) -> anyhow::Result<Vec<PathBuf>> {
+) -> crate::Result<Vec<PathBuf>> {
     simulate_dataset(out_dir, &plan_in(&default_spec(seed), world), progress)
 }
 

@@ -4,11 +4,11 @@
 //! in the writer's work folder, so it appears with the recording, atomically).
 
 use crate::config::SimConfig;
+use crate::error::{Result, SimError};
 use crate::world::World;
-use anyhow::Context;
 use gazenav_data::{
-    AgentState, FrameAgents, FrameInstances, FrameStamp, Instance, Meta, Position, RecordingWriter,
-    Rle,
+    AgentState, DataError, FrameAgents, FrameInstances, FrameStamp, Instance, Meta, Position,
+    RecordingWriter, Rle,
 };
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -39,20 +39,21 @@ pub fn simulate_recording(
     id: &str,
     cfg: &SimConfig,
     progress: &mut dyn FnMut(f64),
-) -> anyhow::Result<PathBuf> {
+) -> Result<PathBuf> {
     let mut world = World::new(cfg.clone());
     let mut meta = Meta::new(id, cfg.scenario, world.cam.clone(), 0);
     meta.participant = cfg.participant.id.clone();
     meta.scene = cfg.scene.name.clone();
     meta.source = source_json(cfg);
-    let mut w =
-        RecordingWriter::create(out, meta).with_context(|| format!("creating recording {id}"))?;
+    let mut w = RecordingWriter::create(out, meta).map_err(|source| SimError::Create {
+        id: id.to_string(),
+        source,
+    })?;
     let intent_path = w.work_dir().join(INTENT_FILE);
-    let mut intent = std::io::BufWriter::new(
-        std::fs::File::create(&intent_path)
-            .with_context(|| format!("creating {}", intent_path.display()))?,
-    );
-    writeln!(intent, "{}", crate::intent::INTENT_HEADER)?;
+    let intent_err = |e| DataError::io(&intent_path, e);
+    let mut intent =
+        std::io::BufWriter::new(std::fs::File::create(&intent_path).map_err(intent_err)?);
+    writeln!(intent, "{}", crate::intent::INTENT_HEADER).map_err(intent_err)?;
     let ticks = (cfg.duration_s * crate::config::GAZE_HZ as f64).round() as u64;
     let mut next_frame = 0u64;
     let mut last_report = 0i64;
@@ -131,7 +132,7 @@ pub fn simulate_recording(
             w.event(&e)?;
         }
         for (t, i) in world.drain_intents() {
-            writeln!(intent, "{}", crate::intent::intent_row(t, i.as_ref()))?;
+            writeln!(intent, "{}", crate::intent::intent_row(t, i.as_ref())).map_err(intent_err)?;
         }
         world.advance();
     }
@@ -141,10 +142,51 @@ pub fn simulate_recording(
     }
     intent
         .into_inner()
-        .map_err(|e| e.into_error())
-        .with_context(|| format!("writing {}", intent_path.display()))?
+        .map_err(|e| intent_err(e.into_error()))?
         .sync_all()
         .ok();
     progress((world.t_ns() - last_report) as f64 * 1e-9);
     Ok(w.finish()?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::participant::Participant;
+    use crate::scene::Scene;
+    use gazenav_data::{Camera, Scenario};
+
+    #[test]
+    fn errors_name_the_recording_and_the_path() {
+        let d = tempfile::tempdir().unwrap();
+        let not_a_dir = d.path().join("file");
+        std::fs::write(&not_a_dir, b"x").unwrap();
+        let cfg = SimConfig::new(
+            Scenario::Following,
+            Scene::street(10.0, 3),
+            Participant::generate(0, 3),
+            1.0,
+            1,
+        );
+        let e = simulate_recording(&not_a_dir, "r1", &cfg, &mut |_| {}).unwrap_err();
+        let msg = e.to_string();
+        assert!(matches!(e, SimError::Create { .. }), "{msg}");
+        assert!(
+            msg.starts_with("creating recording r1: ")
+                && msg.contains(&*not_a_dir.to_string_lossy()),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn statistics_of_a_recording_without_positions_name_it() {
+        let d = tempfile::tempdir().unwrap();
+        let cam = Camera::pinhole_fov(32, 24, 90.0, 70.0);
+        let w =
+            RecordingWriter::create(d.path(), Meta::new("empty", Scenario::Other, cam, 0)).unwrap();
+        let rec = gazenav_data::Recording::open(w.finish().unwrap()).unwrap();
+        let e = crate::stats::recording_stats(&rec).unwrap_err();
+        assert!(matches!(e, SimError::NoPositions { .. }));
+        assert_eq!(e.to_string(), "empty: no positions");
+    }
 }

@@ -2,6 +2,7 @@
 //! speed, pedestrians in view, fixations on people, saccade rate, and whether gaze leads the
 //! walker's turns (GazeNav Fig. 4c). Used by the tests and `docs/sim.md`.
 
+use crate::error::{Result, SimError};
 use gazenav_data::time::{nearest_frame_by, Tie};
 use gazenav_data::{EventKind, FrameStamp, Recording, Rle};
 
@@ -57,9 +58,13 @@ impl Track {
     }
 }
 
-fn track(rec: &Recording) -> anyhow::Result<Track> {
+fn track(rec: &Recording) -> Result<Track> {
     let pos = rec.positions()?;
-    anyhow::ensure!(pos.len() > 2, "{}: no positions", rec.meta.id);
+    if pos.len() <= 2 {
+        return Err(SimError::NoPositions {
+            id: rec.meta.id.clone(),
+        });
+    }
     Ok(Track {
         t0: pos[0].t_ns,
         dt: pos[1].t_ns - pos[0].t_ns,
@@ -88,7 +93,7 @@ fn wrap(a: f64) -> f64 {
 type MaskEntry = (Option<u32>, Rle, Option<[f64; 2]>);
 type FrameMasks = Vec<MaskEntry>;
 
-fn load_masks(rec: &Recording, frames: &[FrameStamp]) -> anyhow::Result<Vec<FrameMasks>> {
+fn load_masks(rec: &Recording, frames: &[FrameStamp]) -> Result<Vec<FrameMasks>> {
     let mut out: Vec<FrameMasks> = vec![Vec::new(); frames.len()];
     rec.for_each_instances(|fi| {
         if let Some(slot) = out.get_mut(fi.frame as usize) {
@@ -114,7 +119,7 @@ fn hit(masks: &FrameMasks, p: (f64, f64)) -> Option<&MaskEntry> {
 }
 
 /// Computes [`RecordingStats`] from a recording's files.
-pub fn recording_stats(rec: &Recording) -> anyhow::Result<RecordingStats> {
+pub fn recording_stats(rec: &Recording) -> Result<RecordingStats> {
     let tr = track(rec)?;
     let frames = rec.frames()?;
     let masks = load_masks(rec, &frames)?;
@@ -159,7 +164,7 @@ pub fn recording_stats(rec: &Recording) -> anyhow::Result<RecordingStats> {
 /// the walker's heading change over the next second opposite to that motion? Heading changes
 /// under 2° carry no sign, and over 60° are turns round at the end of a crossing; both are left
 /// out (for the gaze and the past-path guess alike).
-pub fn gaze_leads_heading(recs: &[Recording]) -> anyhow::Result<GazeLead> {
+pub fn gaze_leads_heading(recs: &[Recording]) -> Result<GazeLead> {
     let (mut n, mut agree, mut past) = (0usize, 0usize, 0usize);
     for rec in recs {
         let tr = track(rec)?;
