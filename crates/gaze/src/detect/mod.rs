@@ -1,0 +1,287 @@
+//! Eye-movement event detection: I-VT and I-DT with the GazeNav definitions as defaults.
+//!
+//! Pipeline, every stage streaming (memory bounded by the longest event):
+//! samples → exclusion (blink flag, not worn, missing runs) → angles ([`Projection`]) →
+//! speed ([`Differentiator`], Savitzky–Golay) → I-VT or I-DT run stage → labelled samples →
+//! [`EventBuilder`] (fixation / saccade / blink intervals).
+//!
+//! Defaults (GazeNav footnote 1): a fixation is stabilised gaze lasting ≥ 70 ms, a saccade a shift
+//! of ≥ 1.0° lasting ≥ 10 ms. I-VT's velocity threshold is adaptive by default (Engbert & Kliegl
+//! 2003): a sample is a saccade candidate when (vₕ/λσₕ)² + (vᵥ/λσᵥ)² > 1, σ the median-based
+//! standard deviation of each velocity component over the recording, λ = 6 (Engbert & Mergenthaler
+//! 2006). Head-worn gaze is noisy and moves with the head during fixations (VOR), so a fixed
+//! screen-based threshold such as 30 °/s (Salvucci & Goldberg 2000; Olsen 2012) splits fixations
+//! on walking data; it remains available as [`Threshold::Fixed`]. I-DT's dispersion threshold is
+//! 1.0° (the paper's saccade amplitude). Durations run from a run's first sample to the first
+//! sample after it (= n samples × the sampling interval), so a 70 ms fixation at 200 Hz is 14
+//! samples.
+//!
+//! Inside: `params` (settings and defaults), `segment` (runs of valid samples, shared with the
+//! noise estimate), `ivt` and `idt` (the two run stages), `label` (sample labels), `events`
+//! (labelled samples → events), `noise` (the adaptive threshold's noise estimate) and `detector`
+//! (the streaming [`Detector`] that ties them together); everything public is re-exported here.
+
+mod detector;
+mod events;
+mod idt;
+mod ivt;
+mod label;
+mod noise;
+mod params;
+mod segment;
+
+pub use detector::Detector;
+pub use events::EventBuilder;
+pub use label::{Label, Labelled};
+pub use noise::{estimate_noise, estimate_noise_flow, Noise};
+pub use params::{Method, Params, Threshold, DEFAULT_SAMPLE_INTERVAL_NS};
+
+use crate::angles::Projection;
+use crate::samples::Sample;
+use gazenav_data::EyeEvent;
+
+#[cfg(test)]
+use gazenav_data::EventKind;
+#[cfg(test)]
+use noise::LogHist;
+
+/// Nanoseconds as milliseconds.
+fn ms(ns: i64) -> f64 {
+    ns as f64 * 1e-6
+}
+
+/// Runs the detector over `samples`, passing every labelled sample to `on_label`, and returns the
+/// events. Stops at the first reading error. `noise`: see [`Detector::new`].
+pub fn detect<E>(
+    samples: impl IntoIterator<Item = Result<Sample, E>>,
+    proj: Projection,
+    params: Params,
+    noise: Option<Noise>,
+    mut on_label: impl FnMut(&Labelled),
+) -> Result<Vec<EyeEvent>, E> {
+    let mut det = Detector::new(params, proj, noise);
+    let mut eb = EventBuilder::default();
+    let mut out = |l: Labelled| {
+        on_label(&l);
+        eb.push(&l);
+    };
+    for s in samples {
+        det.push(&s?, &mut out);
+    }
+    det.finish(&mut out);
+
+    Ok(eb.finish())
+}
+
+/// Two streaming passes over a samples file (noise estimate, then detection); see [`detect`].
+pub fn detect_file(
+    path: &std::path::Path,
+    proj: Projection,
+    params: Params,
+    on_label: impl FnMut(&Labelled),
+) -> gazenav_data::Result<(Vec<EyeEvent>, Option<Noise>)> {
+    let noise = match params.threshold {
+        Threshold::Adaptive { .. } if params.method == Method::Ivt => {
+            estimate_noise(crate::SampleReader::open(path)?, &proj, &params)?
+        }
+        _ => None,
+    };
+    let ev = detect(
+        crate::SampleReader::open(path)?,
+        proj,
+        params,
+        noise,
+        on_label,
+    )?;
+    Ok((ev, noise))
+}
+
+/// Labels and events of in-memory samples (both passes), one label per sample, in order.
+pub fn label_samples(
+    samples: &[Sample],
+    proj: Projection,
+    params: Params,
+) -> (Vec<Label>, Vec<EyeEvent>) {
+    let ok = || samples.iter().map(|s| Ok::<_, ()>(*s));
+    let noise = estimate_noise(ok(), &proj, &params).unwrap_or(None);
+    let mut labels = Vec::with_capacity(samples.len());
+    let ev = detect(ok(), proj, params, noise, |l| labels.push(l.label)).unwrap_or_default();
+    (labels, ev)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const DT: i64 = 5_000_000; // 200 Hz
+
+    /// Piecewise signal: (duration ms, start x px, end x px) segments, 0.1°/px, y = 0.
+    fn signal(parts: &[(f64, f64, f64)], noise_px: f64) -> Vec<Sample> {
+        let mut out = vec![];
+        let mut t = 0i64;
+        let mut seed = 12345u64;
+        for &(dur, a, b) in parts {
+            let n = (dur * 1e6 / DT as f64).round() as usize;
+            for i in 0..n {
+                seed = seed
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let r = ((seed >> 33) as f64 / (1u64 << 31) as f64) - 0.5;
+                let x = a + (b - a) * (i as f64 + 0.5) / n as f64;
+                out.push(Sample::new(t, Some((x + r * noise_px, 0.0 + r * noise_px))));
+                t += DT;
+            }
+        }
+        out
+    }
+
+    fn fixed() -> Params {
+        Params {
+            threshold: Threshold::Fixed(30.0),
+            ..Params::default()
+        }
+    }
+
+    fn run(samples: &[Sample], p: Params) -> (Vec<Label>, Vec<EyeEvent>) {
+        label_samples(samples, Projection::DegPerPx(0.1), p)
+    }
+
+    fn kinds(ev: &[EyeEvent], k: EventKind) -> Vec<EyeEvent> {
+        ev.iter().filter(|e| e.kind == k).copied().collect()
+    }
+
+    #[test]
+    fn step_is_one_saccade_between_two_fixations() {
+        // 300 ms at x=0, 30 ms ramp of 10°, 300 ms at x=100 px.
+        let s = signal(
+            &[(300.0, 0.0, 0.0), (30.0, 0.0, 100.0), (300.0, 100.0, 100.0)],
+            0.0,
+        );
+        for p in [
+            fixed(),
+            Params::default(),
+            Params {
+                method: Method::Idt,
+                ..Params::default()
+            },
+        ] {
+            let (labels, ev) = run(&s, p.clone());
+            assert_eq!(labels.len(), s.len());
+            let sac = kinds(&ev, EventKind::Saccade);
+            let fix = kinds(&ev, EventKind::Fixation);
+            assert_eq!(sac.len(), 1, "{:?}: {ev:?}", p.method);
+            assert_eq!(fix.len(), 2, "{:?}: {ev:?}", p.method);
+            let d = |e: &EyeEvent| (e.end_ns - e.start_ns) as f64 * 1e-6;
+            // The differentiator's window widens the saccade by up to its half window (10 ms) on
+            // each side.
+            assert!(
+                (d(&sac[0]) - 30.0).abs() <= 20.0,
+                "saccade {} ms",
+                d(&sac[0])
+            );
+            assert!(
+                (d(&fix[0]) - 300.0).abs() <= 20.0 && (d(&fix[1]) - 300.0).abs() <= 20.0,
+                "{fix:?}"
+            );
+            let (x0, x1) = (fix[0].point.unwrap().0, fix[1].point.unwrap().0);
+            assert!(x0.abs() < 2.0 && (x1 - 100.0).abs() < 2.0);
+        }
+    }
+
+    #[test]
+    fn known_fixation_durations_and_the_70_ms_minimum() {
+        // Fixations of 200, 100 and 50 ms separated by 20 ms, 5° saccades; then 150 ms.
+        let s = signal(
+            &[
+                (200.0, 0.0, 0.0),
+                (20.0, 0.0, 50.0),
+                (100.0, 50.0, 50.0),
+                (20.0, 50.0, 100.0),
+                (50.0, 100.0, 100.0),
+                (20.0, 100.0, 150.0),
+                (150.0, 150.0, 150.0),
+            ],
+            0.0,
+        );
+        let (labels, ev) = run(&s, fixed());
+        let fix = kinds(&ev, EventKind::Fixation);
+        let durs: Vec<f64> = fix
+            .iter()
+            .map(|e| (e.end_ns - e.start_ns) as f64 * 1e-6)
+            .collect();
+        assert_eq!(fix.len(), 3, "the 50 ms fixation is too short: {durs:?}");
+        for (d, want) in durs.iter().zip([200.0, 100.0, 150.0]) {
+            assert!((d - want).abs() <= 20.0, "{durs:?}");
+        }
+        assert_eq!(kinds(&ev, EventKind::Saccade).len(), 3);
+        // The 50 ms plateau (samples 68..78 around its centre) is labelled other, not fixation.
+        let mid = (200 + 20 + 100 + 20 + 25) / 5;
+        assert_eq!(labels[mid], Label::Other);
+    }
+
+    #[test]
+    fn blink_gap_and_flags_are_excluded() {
+        let mut s = signal(
+            &[(300.0, 0.0, 0.0), (150.0, 0.0, 0.0), (300.0, 0.0, 0.0)],
+            0.0,
+        );
+        for x in &mut s[60..90] {
+            x.point = None; // 150 ms of missing samples: a blink
+        }
+        s[118].blink = true;
+        s[119].blink = true;
+        s[120].blink = true;
+        s[121].worn = false;
+        let (labels, ev) = run(&s, fixed());
+        assert!(labels[60..90].iter().all(|l| *l == Label::Blink));
+        assert_eq!(labels[120], Label::Blink);
+        assert_eq!(labels[121], Label::Other);
+        let blinks = kinds(&ev, EventKind::Blink);
+        assert_eq!(blinks.len(), 2, "{ev:?}");
+        assert_eq!((blinks[0].start_ns, blinks[0].end_ns), (60 * DT, 90 * DT));
+        assert_eq!(kinds(&ev, EventKind::Saccade).len(), 0);
+        assert!(kinds(&ev, EventKind::Fixation).len() >= 2);
+        // A long loss of tracking (1 s) is not a blink.
+        let mut s = signal(&[(1500.0, 0.0, 0.0)], 0.0);
+        for x in &mut s[50..250] {
+            x.point = None;
+        }
+        let (labels, _) = run(&s, fixed());
+        assert!(labels[50..250].iter().all(|l| *l == Label::Other));
+    }
+
+    #[test]
+    fn adaptive_threshold_survives_noise_and_small_shifts_are_not_saccades() {
+        // 0.3° noise (3 px), a 0.5° shift (too small) and a 10° saccade.
+        let s = signal(
+            &[
+                (400.0, 0.0, 0.0),
+                (10.0, 0.0, 5.0),
+                (400.0, 5.0, 5.0),
+                (30.0, 5.0, 105.0),
+                (400.0, 105.0, 105.0),
+            ],
+            3.0,
+        );
+        let (_, ev) = run(&s, Params::default());
+        assert_eq!(kinds(&ev, EventKind::Saccade).len(), 1, "{ev:?}");
+        assert_eq!(kinds(&ev, EventKind::Fixation).len(), 2, "{ev:?}");
+        let noise = estimate_noise(
+            s.iter().map(|x| Ok::<_, ()>(*x)),
+            &Projection::DegPerPx(0.1),
+            &Params::default(),
+        )
+        .unwrap()
+        .unwrap();
+        assert!(noise.sigma_h > 1.0 && noise.sigma_h < 100.0, "{noise:?}");
+    }
+
+    #[test]
+    fn log_histogram_median() {
+        let mut h = LogHist::new();
+        for x in [-3.0, 1.0, 2.0, 10.0, 100.0] {
+            h.add(x);
+        }
+        assert!((h.median().unwrap() - 2.0).abs() < 0.002);
+    }
+}
