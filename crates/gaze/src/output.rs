@@ -1,5 +1,6 @@
-//! Writing labels and events: every file is written to a temporary file in the same folder and
-//! renamed into place, so an interrupted run never leaves a half-written file.
+//! Writing labels and events: every file is written atomically (`gazenav_data`'s atomic writer:
+//! a temporary file in the same folder, flushed and renamed into place), so an interrupted run
+//! never leaves a half-written file.
 
 use crate::angles::Projection;
 use crate::detect::{
@@ -9,36 +10,19 @@ use crate::detect::{
 use crate::headmotion::SceneFlow;
 use crate::samples::Sample;
 use gazenav_data::{DataError, EventKind, EyeEvent, Recording, Result};
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::Path;
 
 /// Header of a recording's `events.csv` (docs/format.md).
 pub const EVENTS_HEADER: &str = "kind,id,start_ns,end_ns,x_px,y_px";
 
-/// Writes `path` atomically: `fill` writes into a temporary sibling, which is then renamed.
+/// Writes `path` atomically: `fill` writes into a temporary file beside it, which is flushed to
+/// disk and renamed over `path` ([`gazenav_data::write_atomic_with`], which this forwards to).
 pub fn write_atomic(
     path: &Path,
     fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
 ) -> Result<()> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().to_string())
-        .unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    let res = (|| {
-        let mut w = BufWriter::new(std::fs::File::create(&tmp)?);
-        fill(&mut w)?;
-        w.into_inner().map_err(|e| e.into_error())?.sync_all()
-    })();
-    if let Err(e) = res {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(DataError::io(path, e));
-    }
-    std::fs::rename(&tmp, path).map_err(|e| DataError::io(path, e))
+    gazenav_data::write_atomic_with(path, fill)
 }
 
 /// What a detection run found.
@@ -167,4 +151,30 @@ pub fn write_events(rec: &Recording, events: &[EyeEvent]) -> Result<()> {
         }
         Ok(())
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn failed_writes_name_the_file_and_leave_nothing_behind() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("labels.csv");
+        write_atomic(&p, |w| w.write_all(b"old")).unwrap();
+        let e = write_atomic(&p, |w| {
+            w.write_all(b"partial")?;
+            Err(std::io::Error::other("disk full"))
+        })
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("labels.csv") && e.contains("disk full"), "{e}");
+        assert_eq!(std::fs::read(&p).unwrap(), b"old");
+        assert_eq!(std::fs::read_dir(d.path()).unwrap().count(), 1);
+        let missing = d.path().join("no-such-folder").join("labels.csv");
+        let e = write_atomic(&missing, |w| w.write_all(b"x"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("no-such-folder"), "{e}");
+    }
 }
