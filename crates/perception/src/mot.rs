@@ -17,6 +17,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use crate::bbox::BBox;
+use gazenav_data::DataError;
 
 /// One row of a MOTChallenge file.
 #[derive(Debug, Clone, PartialEq)]
@@ -48,40 +49,18 @@ impl MotRow {
     }
 }
 
-/// Why a MOTChallenge file could not be read.
+/// Why a MOTChallenge file could not be read or written.
 #[derive(Debug, thiserror::Error)]
 pub enum MotError {
-    /// The file could not be opened or read.
-    #[error("{}: cannot read file: {source}", path.display())]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// The underlying error.
-        source: std::io::Error,
-    },
-    /// A line is malformed.
-    #[error("{}:{line}: {msg}", path.display())]
-    Parse {
-        /// The file.
-        path: PathBuf,
-        /// 1-based line number.
-        line: usize,
-        /// What is wrong.
-        msg: String,
-    },
+    /// The file could not be read or written ([`DataError::Io`]), or a line is malformed
+    /// ([`DataError::Line`], with the 1-based line number); the message names the file.
+    #[error(transparent)]
+    Data(#[from] DataError),
     /// The file has no data rows.
     #[error("{}: file is empty (no MOTChallenge rows)", path.display())]
     Empty {
         /// The file.
         path: PathBuf,
-    },
-    /// The output file could not be written.
-    #[error("{}: cannot write file: {source}", path.display())]
-    Write {
-        /// The file.
-        path: PathBuf,
-        /// The underlying error.
-        source: std::io::Error,
     },
 }
 
@@ -107,11 +86,7 @@ pub fn parse_mot(
     kind: MotKind,
     min_confidence: f64,
 ) -> Result<Vec<MotRow>, MotError> {
-    let err = |line: usize, msg: String| MotError::Parse {
-        path: path.to_path_buf(),
-        line,
-        msg,
-    };
+    let err = |line: usize, msg: String| MotError::from(DataError::line(path, line, msg));
     let mut rows = Vec::new();
     let mut seen: std::collections::HashMap<(u32, i64), usize> = std::collections::HashMap::new();
     let mut any = false;
@@ -233,10 +208,7 @@ pub fn read_mot(
     min_confidence: f64,
 ) -> Result<Vec<MotRow>, MotError> {
     let path = path.as_ref();
-    let text = std::fs::read_to_string(path).map_err(|source| MotError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text = std::fs::read_to_string(path).map_err(|e| DataError::io(path, e))?;
     parse_mot(&text, path, kind, min_confidence)
 }
 
@@ -270,13 +242,13 @@ pub fn format_results(rows: &[MotRow]) -> String {
     s
 }
 
-/// Writes tracker results (see [`format_results`]).
+/// Writes tracker results (see [`format_results`]) atomically ([`gazenav_data::write_atomic`]):
+/// an interrupted run leaves the old file or none, never a part.
 pub fn write_results(path: impl AsRef<Path>, rows: &[MotRow]) -> Result<(), MotError> {
-    let path = path.as_ref();
-    std::fs::write(path, format_results(rows)).map_err(|source| MotError::Write {
-        path: path.to_path_buf(),
-        source,
-    })
+    Ok(gazenav_data::write_atomic(
+        path.as_ref(),
+        format_results(rows).as_bytes(),
+    )?)
 }
 
 /// Groups rows by frame: entry `f - 1` holds the rows of frame `f`, for frames 1 to the largest

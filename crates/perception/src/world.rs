@@ -25,15 +25,17 @@ pub enum EgoMethod {
 }
 
 impl std::str::FromStr for EgoMethod {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = gazenav_data::UnknownName;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s {
             "ground-truth" | "gt" => Ok(EgoMethod::GroundTruth),
             "odometry" => Ok(EgoMethod::Odometry),
             "flow" => Ok(EgoMethod::Flow),
             "none" => Ok(EgoMethod::None),
-            _ => Err(format!(
-                "unknown ego-motion method {s:?} (ground-truth, odometry, flow, none)"
+            _ => Err(gazenav_data::UnknownName::new(
+                "ego-motion method",
+                s,
+                "ground-truth, odometry, flow, none",
             )),
         }
     }

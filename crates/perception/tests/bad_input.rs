@@ -2,6 +2,7 @@
 
 use std::io::Write;
 
+use gazenav_data::DataError;
 use gazenav_perception::mot::{read_detections, read_ground_truth, read_results, MotError};
 use gazenav_perception::{evaluate_files, track_file, SortConfig};
 
@@ -46,11 +47,11 @@ fn malformed_lines_name_file_and_line() {
         ] {
             let msg = e.to_string();
             assert!(
-                msg.starts_with(&format!("{}:{line}: ", f.path().display())),
+                msg.starts_with(&format!("{}: line {line}: ", f.path().display())),
                 "{msg}"
             );
             assert!(msg.contains(what), "{msg}");
-            assert!(matches!(e, MotError::Parse { line: l, .. } if l == line));
+            assert!(matches!(e, MotError::Data(DataError::Line { line: l, .. }) if l == line));
         }
     }
 }
@@ -61,7 +62,7 @@ fn duplicate_ids_in_a_frame() {
     let msg = read_ground_truth(f.path()).unwrap_err().to_string();
     assert!(
         msg.starts_with(&format!(
-            "{}:3: id 1 appears twice in frame 1 (first on line 1)",
+            "{}: line 3: id 1 appears twice in frame 1 (first on line 1)",
             f.path().display()
         )),
         "{msg}"
@@ -85,11 +86,8 @@ fn empty_and_missing_files() {
         );
     }
     let e = read_detections("/nonexistent/det.txt").unwrap_err();
-    assert!(
-        e.to_string()
-            .starts_with("/nonexistent/det.txt: cannot read file"),
-        "{e}"
-    );
+    assert!(e.to_string().starts_with("/nonexistent/det.txt: "), "{e}");
+    assert!(matches!(e, MotError::Data(DataError::Io { .. })), "{e}");
     // The command-level functions pass the same errors through.
     let good = write(GOOD);
     let bad = write("1,1,x,2,3,4\n");
@@ -97,7 +95,10 @@ fn empty_and_missing_files() {
         .unwrap_err()
         .to_string();
     assert!(
-        e.starts_with(&format!("{}:1: column 3 (bb_left)", bad.path().display())),
+        e.starts_with(&format!(
+            "{}: line 1: column 3 (bb_left)",
+            bad.path().display()
+        )),
         "{e}"
     );
     let out = tempfile::tempdir().unwrap();
@@ -108,7 +109,16 @@ fn empty_and_missing_files() {
     )
     .unwrap_err()
     .to_string();
-    assert!(e.contains(":1: column 3"), "{e}");
+    assert!(e.contains(": line 1: column 3"), "{e}");
+    // A result file that cannot be written names it.
+    let e = track_file(
+        good.path(),
+        out.path().join("no-such-folder").join("hyp.txt"),
+        SortConfig::default(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("no-such-folder"), "{e}");
 }
 
 #[test]
