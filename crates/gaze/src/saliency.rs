@@ -103,9 +103,9 @@ impl RayGrid {
         }
     }
 
-    /// Ground-truth gaze map (seed 002): a circularly symmetric Gaussian of `sigma_deg` degrees of
-    /// visual angle at every gaze point (pixels of this grid), summed and scaled to a maximum of 1.
-    /// The angle is exact on the sphere, so the blob widens in pixels towards a distorted edge.
+    /// Ground-truth gaze map (Liu et al. 2020): a circularly symmetric Gaussian of `sigma_deg`
+    /// degrees of visual angle at every gaze point (pixels of this grid), summed and scaled to a
+    /// maximum of 1. The angle is exact on the sphere, so the blob widens in pixels towards a distorted edge.
     pub fn gaze_map(&self, proj: &Projection, points: &[(f64, f64)], sigma_deg: f64) -> Map {
         let mut m = Map::zeros(self.width, self.height);
         let k = -0.5 / (sigma_deg * sigma_deg);
@@ -130,8 +130,8 @@ impl RayGrid {
     }
 }
 
-/// Gaze points of the sliding window of `n_frames` frames ending at frame `i` (seed 002 uses 10):
-/// every point whose time lies in `(t[i − n], t[i]]`, or from the first frame.
+/// Gaze points of the sliding window of `n_frames` frames ending at frame `i` (Liu et al. 2020
+/// use 10): every point whose time lies in `(t[i − n], t[i]]`, or from the first frame.
 pub fn window_points(
     frame_t: &[i64],
     gaze: &[(i64, (f64, f64))],

@@ -1,7 +1,7 @@
 //! Ego-motion of the camera between frames and its integration into poses in a fixed world
-//! frame (seed 001's two ways: (a) sparse optical flow, (b) odometry — see [`crate::odometry`]).
+//! frame (Lee 2022's two ways: (a) sparse optical flow, (b) odometry — see [`crate::odometry`]).
 //!
-//! From a [`GridFlow`], following seed 001's split:
+//! From a [`GridFlow`], following Lee's (2022) split:
 //! - the **horizontal** component is the camera's rotation, read in image coordinates: every
 //!   measured vector's two ends are turned into rays in the levelled ego frame and the change of
 //!   their azimuth is taken; a yaw rotation changes every azimuth by the same angle whatever the

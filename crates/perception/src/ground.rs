@@ -1,10 +1,10 @@
-//! Ground-plane localisation from one calibrated camera (seed 001's perspective transform).
+//! Ground-plane localisation from one calibrated camera (Lee 2022's perspective transform).
 //!
 //! A pedestrian's foot point in the image (the bottom centre of its box, or its ankles) is
 //! undistorted into a ray and intersected with a flat ground plane, given the camera's height
 //! above the ground and its pitch (roll assumed 0). The result is in the **ego ground frame**:
 //! origin on the ground below the camera, X forward along the camera's heading, Y to the left,
-//! Z up (right-handed), metres. Seed 001 notes that this "must assume planar ground and fixed
+//! Z up (right-handed), metres. Lee (2022) notes that this "must assume planar ground and fixed
 //! external parameters (especially height and pitch)"; `docs/perception.md` measures how much a
 //! pitch error costs.
 //!

@@ -6,7 +6,7 @@
 //! - [`metrics`]: CLEAR-MOT and identity metrics as py-motmetrics computes them;
 //! - [`assignment`]: the optimal assignment solver both of them use;
 //! - [`ground`]: ground-plane localisation of foot points from camera height and pitch;
-//! - [`flow`]: Shi–Tomasi corners, pyramidal Lucas–Kanade and seed 001's grid flow;
+//! - [`flow`]: Shi–Tomasi corners, pyramidal Lucas–Kanade and Lee's (2022) grid flow;
 //! - [`ego`]: camera ego-motion from grid flow, and poses in a fixed world frame;
 //! - [`odometry`]: the walker's pose from its position log (speed and heading integrated);
 //! - [`world`]: pedestrian world tracks of a recording (ground truth, odometry, flow or none);

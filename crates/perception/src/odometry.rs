@@ -1,4 +1,4 @@
-//! Odometry (seed 001's method (b), there from the car's OBD): the walker's speed and heading
+//! Odometry (Lee 2022's method (b), there from the car's OBD): the walker's speed and heading
 //! are integrated into its pose in a fixed world frame, and every pedestrian's ego-frame ground
 //! position is rotated by the heading and translated by the position at its frame.
 //!

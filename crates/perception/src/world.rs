@@ -18,7 +18,7 @@ pub enum EgoMethod {
     GroundTruth,
     /// Speed and heading from `positions.csv` integrated ([`crate::odometry`]).
     Odometry,
-    /// Seed 001's grid optical flow between consecutive frames ([`crate::ego`]).
+    /// Lee's (2022) grid optical flow between consecutive frames ([`crate::ego`]).
     Flow,
     /// No ego-motion removal: the camera is taken to stay where it was at the first frame.
     None,

@@ -1,7 +1,7 @@
-//! Seed 001's grid flow: the image is divided into M×N cells, the best Shi–Tomasi corner of each
-//! cell is tracked into the next frame with pyramidal LK, cells whose flow disagrees with their
-//! neighbours and cells covered by pedestrian boxes are emptied, and empty cells are filled by
-//! linear interpolation.
+//! Lee's (2022) grid flow: the image is divided into M×N cells, the best Shi–Tomasi corner of
+//! each cell is tracked into the next frame with pyramidal LK, cells whose flow disagrees with
+//! their neighbours and cells covered by pedestrian boxes are emptied, and empty cells are filled
+//! by linear interpolation.
 
 use super::corners::{best_in_rect, min_eigen_response};
 use super::image::FImage;
@@ -11,7 +11,7 @@ use crate::bbox::BBox;
 /// Grid-flow settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GridConfig {
-    /// Cells across (M). Seed 001 gives no number; 8 × 6 makes square 20-pixel cells on the
+    /// Cells across (M). Lee (2022) gives no number; 8 × 6 makes square 20-pixel cells on the
     /// simulator's 160×120 frames (and 200-pixel cells on Neon's 1600×1200).
     pub cols: usize,
     /// Cells down (N).
@@ -31,7 +31,7 @@ pub struct GridConfig {
     /// Threshold of the normalised median test (2).
     pub median_threshold: f64,
     /// Boxes are grown by this many pixels on every side before cells touching them are
-    /// emptied (0: the box itself, as seed 001).
+    /// emptied (0: the box itself, as Lee 2022).
     pub box_margin_px: f64,
 }
 

@@ -1,9 +1,9 @@
-//! Sparse optical flow for ego-motion removal (seed 001, method (a)).
+//! Sparse optical flow for ego-motion removal (Lee 2022, method (a)).
 //!
 //! - [`image`]: float images, bilinear sampling, OpenCV's `pyrDown` pyramid;
 //! - [`corners`]: Shi–Tomasi minimum-eigenvalue corner response (OpenCV `cornerMinEigenVal`);
 //! - [`lk`]: pyramidal Lucas–Kanade (Bouguet 2001, as OpenCV `calcOpticalFlowPyrLK`);
-//! - [`grid`]: seed 001's M×N grid of one corner per cell, neighbour median test, box masking
+//! - [`grid`]: Lee's (2022) M×N grid of one corner per cell, neighbour median test, box masking
 //!   and interpolation of empty cells.
 //!
 //! Why not `kornia-imgproc` 0.2: its pyramidal LK only accepts a 21×21 window
