@@ -13,19 +13,19 @@ use std::path::{Path, PathBuf};
 
 /// File names inside a recording folder.
 pub mod files {
-    /// Metadata.
+    /// Recording metadata: id, scenario, camera, source (`docs/format.md`).
     pub const META: &str = "meta.json";
-    /// Frame timestamps.
+    /// Index and timestamp of every scene frame.
     pub const FRAMES: &str = "frames.csv";
     /// Gaze samples.
     pub const GAZE: &str = "gaze.csv";
     /// Walker positions.
     pub const POSITIONS: &str = "positions.csv";
-    /// Eye events.
+    /// Fixation, saccade and blink intervals.
     pub const EVENTS: &str = "events.csv";
-    /// Pedestrian instances.
+    /// Pedestrian instances per frame (box, RLE mask, track id), one JSON line per frame.
     pub const INSTANCES: &str = "instances.jsonl";
-    /// Simulator ground truth.
+    /// Simulator ground truth: every pedestrian's position and velocity per frame.
     pub const AGENTS: &str = "agents.jsonl";
     /// IMU samples.
     pub const IMU: &str = "imu.csv";

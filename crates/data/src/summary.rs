@@ -23,7 +23,7 @@ pub struct Gaps {
 pub struct Summary {
     /// Recording id.
     pub id: String,
-    /// Scenario.
+    /// Scenario name as written in `meta.json` (`following`, `overtaking`, ...).
     pub scenario: String,
     /// Span of the frame (else gaze) timestamps, seconds.
     pub duration_s: f64,
@@ -36,13 +36,13 @@ pub struct Summary {
     pub gaze_samples: usize,
     /// Gaze rate from the median sample interval.
     pub gaze_hz: f64,
-    /// Fixations.
+    /// Number of fixation events.
     pub fixations: usize,
-    /// Saccades.
+    /// Number of saccade events.
     pub saccades: usize,
-    /// Blinks.
+    /// Number of blink events.
     pub blinks: usize,
-    /// Walker positions.
+    /// Number of walker position samples.
     pub positions: usize,
     /// Frames with pedestrian instances.
     pub instance_frames: usize,
@@ -56,9 +56,9 @@ pub struct Summary {
     pub cx: f64,
     /// Principal point y, px.
     pub cy: f64,
-    /// Image width.
+    /// Scene camera image width, px.
     pub width: u32,
-    /// Image height.
+    /// Scene camera image height, px.
     pub height: u32,
 }
 

@@ -32,7 +32,7 @@ pub struct Summary {
     pub samples: usize,
     /// Samples per label: fixation, saccade, blink, other.
     pub per_label: [usize; 4],
-    /// The events.
+    /// The fixations, saccades and blinks found, in order of start.
     pub events: Vec<EyeEvent>,
     /// Velocity noise behind an adaptive threshold.
     pub noise: Option<Noise>,

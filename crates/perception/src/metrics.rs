@@ -306,11 +306,12 @@ pub struct MotSummary {
 /// `{"mota","motp","idf1","fp","fn","id_switches"}`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TrackEvalJson {
-    /// MOTA.
+    /// Multiple-object tracking accuracy: 1 − (misses + false positives + switches) / objects.
     pub mota: f64,
     /// MOTP (py-motmetrics: mean 1 − IoU of matches).
     pub motp: f64,
-    /// IDF1.
+    /// Identity F1 (Ristani et al. 2016): F1 of the detections matched under the best one-to-one
+    /// assignment of ground-truth to hypothesis tracks.
     pub idf1: f64,
     /// False positives.
     pub fp: u64,

@@ -30,9 +30,9 @@ pub enum BehaviourParams {
 /// Everything that determines one recording (together with the seed).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SimConfig {
-    /// Scenario.
+    /// The GazeNav scenario the ego-walker acts out.
     pub scenario: Scenario,
-    /// The place.
+    /// The place: street or plaza, its width, walls and obstacles.
     pub scene: Scene,
     /// The simulated participant.
     pub participant: Participant,
@@ -50,7 +50,7 @@ pub struct SimConfig {
     pub control_hz: f64,
     /// Fewest visible pixels for a pedestrian to be written as an instance (and seen by the ego).
     pub min_instance_px: u32,
-    /// Crowd.
+    /// Density, flows and motion model of the pedestrians.
     pub crowd: CrowdConfig,
     /// Gaze model.
     pub gaze: GazeParams,

@@ -46,7 +46,7 @@ pub struct Pedestrian {
     pub dir: V2,
     /// Body radius for contacts, metres.
     pub radius: f64,
-    /// Looks.
+    /// How it is drawn: body size, colours and gait phase.
     pub look: Appearance,
     /// Which flow it belongs to.
     pub flow: usize,
@@ -61,7 +61,7 @@ pub struct Flow {
     pub share: f64,
 }
 
-/// Crowd settings.
+/// How many pedestrians walk where, how fast, and which model moves them.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CrowdConfig {
     /// Pedestrians per square metre of free space in the window.
@@ -109,7 +109,7 @@ impl CrowdModel {
 pub struct Crowd {
     /// Pedestrians, in order of id.
     pub peds: Vec<Pedestrian>,
-    /// Settings.
+    /// Density, flows and motion model it is kept to.
     pub cfg: CrowdConfig,
     next_id: u32,
     rng: ChaCha8Rng,
@@ -119,11 +119,11 @@ pub struct Crowd {
 /// The ego-walker as the crowd sees it (pedestrians avoid it like anyone else).
 #[derive(Debug, Clone, Copy)]
 pub struct EgoBody {
-    /// Position.
+    /// Position on the ground, metres.
     pub pos: V2,
-    /// Velocity.
+    /// Velocity, m/s.
     pub vel: V2,
-    /// Radius.
+    /// Body radius for contacts, metres.
     pub radius: f64,
 }
 

@@ -108,7 +108,7 @@ pub struct Interest {
     pub ped: u32,
     /// Relative weight for the next fixation choice.
     pub weight: f64,
-    /// Why.
+    /// Why the decision depends on this pedestrian.
     pub role: Role,
 }
 

@@ -106,15 +106,15 @@ pub struct GazeContext<'a> {
     pub t: f64,
     /// Current camera pose.
     pub pose: &'a CameraPose,
-    /// Intrinsics.
+    /// Intrinsics of the scene camera (to project fixation targets).
     pub cam: &'a Camera,
-    /// The ego.
+    /// The ego-walker's state.
     pub ego: &'a EgoState,
     /// Pedestrians visible in the latest frame.
     pub visible: &'a [PedObs],
     /// The controller's interests.
     pub interests: &'a [Interest],
-    /// The place.
+    /// The place (to find where a scanning fixation on the ground or a building front lands).
     pub scene: &'a Scene,
     /// World point on pedestrian `id` at height fraction `frac`, now (None if it left).
     pub ped_point: &'a dyn Fn(u32, f64) -> Option<[f64; 3]>,
@@ -144,7 +144,7 @@ enum Phase {
 
 /// The eye: its phase, target and noise state.
 pub struct GazeModel {
-    /// Parameters.
+    /// Fixation durations, saccade main sequence, blink rate, noise and target choice.
     pub params: GazeParams,
     rng: ChaCha8Rng,
     phase: Phase,

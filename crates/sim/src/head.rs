@@ -84,7 +84,7 @@ pub struct HeadParams {
 /// The head's state: turn relative to the walking direction and gait phase.
 #[derive(Debug, Clone)]
 pub struct Head {
-    /// Parameters.
+    /// Camera height and pitch, head-turn dynamics and gait bob and sway.
     pub params: HeadParams,
     /// Head yaw relative to the walking direction, radians.
     pub turn: f64,

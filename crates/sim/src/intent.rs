@@ -187,7 +187,7 @@ pub struct LookRequest {
 /// The latent-intent state of a scripted behaviour: draws choices, leads and (in the control
 /// world) the anticipatory fixation's side, and follows each intent through its course.
 pub struct IntentModel {
-    /// Settings.
+    /// Lead times and the other settings of latent choices.
     pub params: IntentParams,
     /// Default or control world.
     pub world: GazeWorld,

@@ -30,11 +30,11 @@ pub struct DatasetSpec {
     pub chunk_s: f64,
     /// Number of simulated participants (cycled over the recordings).
     pub participants: usize,
-    /// Frame size.
+    /// Frame width of every recording, pixels.
     pub width: u32,
-    /// Frame height.
+    /// Frame height of every recording, pixels.
     pub height: u32,
-    /// Dataset seed.
+    /// Seed of the whole dataset; each recording's seed is derived from it.
     pub seed: u64,
 }
 

@@ -59,7 +59,7 @@ pub enum Body<'a> {
     Ped {
         /// Track id.
         id: u32,
-        /// Looks.
+        /// How it is drawn: body size, colours and gait phase.
         look: &'a Appearance,
         /// Gait phase now, radians.
         phase: f64,
@@ -80,7 +80,7 @@ pub struct Placed<'a> {
 /// One rendered frame: the image and, per pixel, the index + 1 of the pedestrian in the body
 /// list covering it (0: background or obstacle).
 pub struct Renderer {
-    /// Intrinsics.
+    /// Intrinsics of the camera it renders for.
     pub cam: Camera,
     /// The image of the last frame.
     pub image: RgbImage,
@@ -88,7 +88,7 @@ pub struct Renderer {
     pub slots: Vec<u16>,
     /// Track ids of the slots of the last frame.
     pub slot_ids: Vec<u32>,
-    /// Lighting.
+    /// Sun, ambient light, tint and fog used for shading.
     pub light: Lighting,
     rays: Vec<[f64; 3]>,
     order: Vec<(f64, usize)>,

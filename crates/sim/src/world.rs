@@ -41,29 +41,30 @@ fn stream(seed: u64, k: u64) -> ChaCha8Rng {
 
 /// A rendered frame and what was visible in it.
 pub struct FrameOut<'a> {
-    /// The image.
+    /// The rendered RGB frame (borrowed from the renderer).
     pub image: &'a image::RgbImage,
     /// Masks of visible pedestrians (at least `min_instance_px` pixels), in order of track id.
     pub masks: Vec<SlotMask>,
 }
 
-/// The world.
+/// The simulated world: crowd, scene, ego-walker with head, eye and camera, advanced one 200 Hz
+/// gaze tick at a time.
 pub struct World {
-    /// Configuration.
+    /// The configuration it was made from.
     pub cfg: SimConfig,
-    /// Place.
+    /// The place: street or plaza, walls and obstacles.
     pub scene: Scene,
-    /// Pedestrians.
+    /// The pedestrians around the ego-walker.
     pub crowd: Crowd,
     /// Ego state at the last physics step.
     pub ego: EgoState,
     /// Head and camera.
     pub head: Head,
-    /// Eye.
+    /// The eye model: fixations, saccades and blinks at 200 Hz.
     pub gaze: GazeModel,
     /// Renderer (holds the last frame).
     pub renderer: Renderer,
-    /// Intrinsics.
+    /// Intrinsics of the head-mounted scene camera.
     pub cam: Camera,
     controller: Box<dyn Controller>,
     command: Command,

@@ -45,7 +45,7 @@ pub enum Threshold {
 /// Detector settings; [`Default`] gives the documented defaults.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Params {
-    /// Algorithm.
+    /// Which detector runs: I-VT (velocity) or I-DT (dispersion).
     pub method: Method,
     /// I-VT velocity criterion.
     pub threshold: Threshold,
