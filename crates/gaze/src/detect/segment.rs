@@ -66,3 +66,36 @@ impl Segmenter {
         self.last.take()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gaps_and_excluded_samples_end_segments() {
+        let mut seg = Segmenter::new(50.0);
+        let at = |t_ms: i64| Sample::new(t_ms * 1_000_000, Some((1.0, 2.0)));
+        let ended = |s: Step| match s {
+            Step::Valid { ended, .. } | Step::Excluded { ended } => ended,
+        };
+        assert_eq!(ended(seg.step(&at(0))), None);
+        assert_eq!(ended(seg.step(&at(50))), None, "50 ms is within the gap");
+        assert_eq!(ended(seg.step(&at(101))), Some(50_000_000), "51 ms ends it");
+        assert_eq!(seg.last(), Some(101_000_000));
+        let mut blink = at(105);
+        blink.blink = true;
+        assert_eq!(
+            seg.step(&blink),
+            Step::Excluded {
+                ended: Some(101_000_000)
+            }
+        );
+        assert_eq!(seg.step(&blink), Step::Excluded { ended: None });
+        assert!(matches!(
+            seg.step(&at(110)),
+            Step::Valid { ended: None, .. }
+        ));
+        assert_eq!(seg.finish(), Some(110_000_000));
+        assert_eq!(seg.finish(), None);
+    }
+}
