@@ -1,8 +1,9 @@
 //! gazenav gaze stage: where do pedestrians look?
 //!
 //! * [`samples`]: reading gaze sample files and camera files, with errors naming file and line;
-//! * [`angles`], [`velocity`], [`detect`]: eye-movement events (I-VT, I-DT) on undistorted gaze
-//!   directions, streaming; [`headmotion`]: optional scene-flow head-motion compensation;
+//! * [`angles`], [`velocity`], [`detect`](mod@detect): eye-movement events (I-VT, I-DT) on
+//!   undistorted gaze directions, streaming; [`headmotion`]: optional scene-flow head-motion
+//!   compensation;
 //! * [`stats`]: Cohen's κ, Mann–Whitney U, summary statistics;
 //! * [`view`], [`table1`], [`coupling`]: the GazeNav paper's Table 1 and Fig. 4 on any dataset;
 //! * [`output`], [`report`]: atomic label/event files and the `gazenav analyze` report;

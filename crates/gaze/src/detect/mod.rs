@@ -2,8 +2,8 @@
 //!
 //! Pipeline, every stage streaming (memory bounded by the longest event):
 //! samples → exclusion (blink flag, not worn, missing runs) → angles ([`Projection`]) →
-//! speed ([`Differentiator`], Savitzky–Golay) → I-VT or I-DT run stage → labelled samples →
-//! [`EventBuilder`] (fixation / saccade / blink intervals).
+//! speed ([`crate::velocity::Differentiator`], Savitzky–Golay) → I-VT or I-DT run stage →
+//! labelled samples → [`EventBuilder`] (fixation / saccade / blink intervals).
 //!
 //! Defaults (GazeNav footnote 1): a fixation is stabilised gaze lasting ≥ 70 ms, a saccade a shift
 //! of ≥ 1.0° lasting ≥ 10 ms. I-VT's velocity threshold is adaptive by default (Engbert & Kliegl
