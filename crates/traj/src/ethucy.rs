@@ -10,6 +10,7 @@
 //! frames are its trajectories, and a window is kept only if it has more than `min_ped` of them.
 //! Positions are rounded to 4 decimals as SGAN does (`np.around(..., decimals=4)`).
 
+use gazenav_data::DataError;
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
@@ -31,24 +32,11 @@ pub struct Row {
 /// Why an ETH/UCY file could not be read.
 #[derive(Debug, thiserror::Error)]
 pub enum EthUcyError {
-    /// The file or folder could not be read.
-    #[error("{}: cannot read: {source}", path.display())]
-    Io {
-        /// The file or folder.
-        path: PathBuf,
-        /// The underlying error.
-        source: std::io::Error,
-    },
-    /// A malformed line, or a pedestrian whose frames do not follow each other.
-    #[error("{}:{line}: {msg}", path.display())]
-    Parse {
-        /// The file.
-        path: PathBuf,
-        /// 1-based line number.
-        line: usize,
-        /// What is wrong.
-        msg: String,
-    },
+    /// A file or folder could not be read ([`DataError::Io`]), or a line is malformed or a
+    /// pedestrian's frames do not follow each other ([`DataError::Line`], 1-based); the message
+    /// names the file and the line.
+    #[error(transparent)]
+    Data(#[from] DataError),
     /// A file without any annotation line.
     #[error("{}: file is empty (no `frame ped x y` lines)", path.display())]
     Empty {
@@ -76,11 +64,7 @@ pub const FRAME_STEP: f64 = 10.0;
 /// annotated frames (or goes back in time, or repeats a frame) is an error on the offending line,
 /// because Social-GAN's windows silently treat such gaps as continuous motion.
 pub fn parse_file(text: &str, path: &Path, frame_step: f64) -> Result<Vec<Row>, EthUcyError> {
-    let err = |line: usize, msg: String| EthUcyError::Parse {
-        path: path.to_path_buf(),
-        line,
-        msg,
-    };
+    let err = |line: usize, msg: String| EthUcyError::from(DataError::line(path, line, msg));
     let mut rows = Vec::new();
     let mut last: HashMap<u64, (f64, usize)> = HashMap::new();
     const NAMES: [&str; 4] = ["frame_id", "ped_id", "x", "y"];
@@ -154,10 +138,7 @@ pub fn parse_file(text: &str, path: &Path, frame_step: f64) -> Result<Vec<Row>, 
 /// Reads and parses one file with the SGAN frame step (see [`parse_file`]).
 pub fn read_file(path: impl AsRef<Path>) -> Result<Vec<Row>, EthUcyError> {
     let path = path.as_ref();
-    let text = std::fs::read_to_string(path).map_err(|source| EthUcyError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text = std::fs::read_to_string(path).map_err(|e| DataError::io(path, e))?;
     parse_file(&text, path, FRAME_STEP)
 }
 
@@ -338,16 +319,10 @@ pub fn split_files(data: &Path, scene: &str, split: Split) -> Result<Vec<PathBuf
         return Err(EthUcyError::UnknownScene(scene.to_string()));
     }
     let dir = data.join(scene).join(split.dir());
-    let rd = std::fs::read_dir(&dir).map_err(|source| EthUcyError::Io {
-        path: dir.clone(),
-        source,
-    })?;
+    let rd = std::fs::read_dir(&dir).map_err(|e| DataError::io(&dir, e))?;
     let mut files = Vec::new();
     for e in rd {
-        let e = e.map_err(|source| EthUcyError::Io {
-            path: dir.clone(),
-            source,
-        })?;
+        let e = e.map_err(|e| DataError::io(&dir, e))?;
         let p = e.path();
         if p.extension().is_some_and(|x| x == "txt") && p.is_file() {
             files.push(p);

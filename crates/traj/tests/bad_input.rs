@@ -2,6 +2,7 @@
 
 use std::io::Write;
 
+use gazenav_data::DataError;
 use gazenav_traj::ethucy::{read_file, EthUcyError};
 
 fn write(text: &str) -> tempfile::NamedTempFile {
@@ -30,7 +31,7 @@ fn malformed_lines_name_file_and_line() {
     ];
     for (text, line, what) in cases {
         let (msg, path) = err_of(text);
-        assert!(msg.starts_with(&format!("{path}:{line}: ")), "{msg}");
+        assert!(msg.starts_with(&format!("{path}: line {line}: ")), "{msg}");
         assert!(msg.contains(what), "{msg}");
     }
 }
@@ -40,7 +41,7 @@ fn pedestrian_jumping_frames_is_an_error() {
     let text =
         "0\t1\t1.0\t2.0\n0\t2\t5.0\t5.0\n10\t1\t1.1\t2.0\n10\t2\t5.0\t5.1\n30\t1\t1.3\t2.0\n";
     let (msg, path) = err_of(text);
-    assert!(msg.starts_with(&format!("{path}:5: ")), "{msg}");
+    assert!(msg.starts_with(&format!("{path}: line 5: ")), "{msg}");
     assert!(
         msg.contains("pedestrian 1 jumps to frame 30 after frame 10 (line 3)"),
         "{msg}"
@@ -48,7 +49,7 @@ fn pedestrian_jumping_frames_is_an_error() {
     // Going back in time or repeating a frame.
     let (msg, _) = err_of("10\t1\t1.0\t2.0\n10\t1\t1.0\t2.0\n");
     assert!(
-        msg.contains(":2: pedestrian 1 goes back to frame 10"),
+        msg.contains(": line 2: pedestrian 1 goes back to frame 10"),
         "{msg}"
     );
 }
@@ -62,8 +63,6 @@ fn empty_and_missing_files() {
         e.to_string().contains(&f.path().display().to_string()) && e.to_string().contains("empty")
     );
     let e = read_file("/nonexistent/x.txt").unwrap_err();
-    assert!(
-        e.to_string().starts_with("/nonexistent/x.txt: cannot read"),
-        "{e}"
-    );
+    assert!(e.to_string().starts_with("/nonexistent/x.txt: "), "{e}");
+    assert!(matches!(e, EthUcyError::Data(DataError::Io { .. })), "{e}");
 }

@@ -96,5 +96,8 @@ fn command_logic_single_fold_and_bad_fold() {
     let e = eval_baseline("/nonexistent".as_ref(), Baseline::Cv, "eth")
         .unwrap_err()
         .to_string();
-    assert!(e.starts_with("/nonexistent/eth/test: cannot read"), "{e}");
+    assert!(
+        e.starts_with("/nonexistent/eth/test: ") && !e.contains("no .txt trajectory files"),
+        "{e}"
+    );
 }
