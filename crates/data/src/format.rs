@@ -13,19 +13,19 @@ use std::path::{Path, PathBuf};
 
 /// File names inside a recording folder.
 pub mod files {
-    /// Metadata.
+    /// Recording metadata: id, scenario, camera, source (`docs/format.md`).
     pub const META: &str = "meta.json";
-    /// Frame timestamps.
+    /// Index and timestamp of every scene frame.
     pub const FRAMES: &str = "frames.csv";
     /// Gaze samples.
     pub const GAZE: &str = "gaze.csv";
     /// Walker positions.
     pub const POSITIONS: &str = "positions.csv";
-    /// Eye events.
+    /// Fixation, saccade and blink intervals.
     pub const EVENTS: &str = "events.csv";
-    /// Pedestrian instances.
+    /// Pedestrian instances per frame (box, RLE mask, track id), one JSON line per frame.
     pub const INSTANCES: &str = "instances.jsonl";
-    /// Simulator ground truth.
+    /// Simulator ground truth: every pedestrian's position and velocity per frame.
     pub const AGENTS: &str = "agents.jsonl";
     /// IMU samples.
     pub const IMU: &str = "imu.csv";
@@ -65,7 +65,7 @@ impl Stream {
         if let Some(t) = t_ns {
             self.order
                 .check(t)
-                .map_err(|m| DataError::record(&self.path, self.count, m))?;
+                .map_err(|m| DataError::record(&self.path, self.count, m.to_string()))?;
         }
         self.touch()?;
         let w = self.out.as_mut().expect("opened");
@@ -266,6 +266,10 @@ impl RecordingWriter {
         ] {
             s.close()?;
         }
+        // Not `crate::write_dir_atomic`: that fills a folder inside one closure, while this
+        // writer streams into its work folder across many calls (and hands the folder out through
+        // `work_dir`, e.g. for the simulator's `intent.csv`). The work folder is already a
+        // complete recording here, so moving it into place is the same rename-aside-and-swap.
         let meta_path = self.tmp_dir.join(files::META);
         let json = serde_json::to_string_pretty(&self.meta).expect("serialisable");
         fs::write(&meta_path, json + "\n").map_err(|e| DataError::io(&meta_path, e))?;
@@ -430,7 +434,7 @@ impl Recording {
             };
             order
                 .check(f.t_ns)
-                .map_err(|m| DataError::line(&path, n, m))?;
+                .map_err(|m| DataError::line(&path, n, m.to_string()))?;
             out.push(f);
         }
         Ok(out)
@@ -449,7 +453,7 @@ impl Recording {
             let t_ns: i64 = field(&path, n, "t_ns", p[0])?;
             order
                 .check(t_ns)
-                .map_err(|m| DataError::line(&path, n, m))?;
+                .map_err(|m| DataError::line(&path, n, m.to_string()))?;
             let x: Option<f64> = opt_field(&path, n, "x_px", p[1])?;
             let y: Option<f64> = opt_field(&path, n, "y_px", p[2])?;
             let point = match (x, y) {
@@ -499,7 +503,7 @@ impl Recording {
             let t_ns = field(&path, n, "t_ns", p[0])?;
             order
                 .check(t_ns)
-                .map_err(|m| DataError::line(&path, n, m))?;
+                .map_err(|m| DataError::line(&path, n, m.to_string()))?;
             let x_m = finite(&path, n, "x_m", field(&path, n, "x_m", p[1])?)?;
             let y_m = finite(&path, n, "y_m", field(&path, n, "y_m", p[2])?)?;
             out.push(Position { t_ns, x_m, y_m });
@@ -579,7 +583,7 @@ impl Recording {
             line += 1;
             order
                 .check(fi.t_ns)
-                .map_err(|m| DataError::line(&path, line, m))?;
+                .map_err(|m| DataError::line(&path, line, m.to_string()))?;
             for inst in &fi.instances {
                 Rle::from_json(&inst.mask)
                     .map_err(|m| DataError::line(&path, line, format!("mask: {m}")))?;

@@ -13,12 +13,13 @@ pub mod samples;
 pub mod shared;
 pub mod summary;
 pub mod sync;
+pub mod time;
 pub mod types;
 pub mod video;
 
 pub use atomic::{write_atomic, write_atomic_with, write_dir_atomic};
 pub use camera::Camera;
-pub use error::{DataError, Result};
+pub use error::{DataError, Result, UnknownName};
 pub use format::{open_dataset, Recording, RecordingWriter};
 pub use rle::Rle;
 pub use types::*;

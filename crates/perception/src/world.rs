@@ -18,22 +18,24 @@ pub enum EgoMethod {
     GroundTruth,
     /// Speed and heading from `positions.csv` integrated ([`crate::odometry`]).
     Odometry,
-    /// Seed 001's grid optical flow between consecutive frames ([`crate::ego`]).
+    /// Lee's (2022) grid optical flow between consecutive frames ([`crate::ego`]).
     Flow,
     /// No ego-motion removal: the camera is taken to stay where it was at the first frame.
     None,
 }
 
 impl std::str::FromStr for EgoMethod {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = gazenav_data::UnknownName;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s {
             "ground-truth" | "gt" => Ok(EgoMethod::GroundTruth),
             "odometry" => Ok(EgoMethod::Odometry),
             "flow" => Ok(EgoMethod::Flow),
             "none" => Ok(EgoMethod::None),
-            _ => Err(format!(
-                "unknown ego-motion method {s:?} (ground-truth, odometry, flow, none)"
+            _ => Err(gazenav_data::UnknownName::new(
+                "ego-motion method",
+                s,
+                "ground-truth, odometry, flow, none",
             )),
         }
     }

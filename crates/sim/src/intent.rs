@@ -23,7 +23,7 @@
 //! Every control step the current intent is recorded (`intent.csv`, see `docs/format.md`), so
 //! the ground truth of each latent choice is in the recording.
 
-use crate::ego::GazeObs;
+use crate::gaze_obs::GazeObs;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -187,7 +187,7 @@ pub struct LookRequest {
 /// The latent-intent state of a scripted behaviour: draws choices, leads and (in the control
 /// world) the anticipatory fixation's side, and follows each intent through its course.
 pub struct IntentModel {
-    /// Settings.
+    /// Lead times and the other settings of latent choices.
     pub params: IntentParams,
     /// Default or control world.
     pub world: GazeWorld,

@@ -2,6 +2,8 @@
 //! speed, pedestrians in view, fixations on people, saccade rate, and whether gaze leads the
 //! walker's turns (GazeNav Fig. 4c). Used by the tests and `docs/sim.md`.
 
+use crate::error::{Result, SimError};
+use gazenav_data::time::{nearest_frame_by, Tie};
 use gazenav_data::{EventKind, FrameStamp, Recording, Rle};
 
 /// Table-1-style statistics of one recording.
@@ -56,9 +58,13 @@ impl Track {
     }
 }
 
-fn track(rec: &Recording) -> anyhow::Result<Track> {
+fn track(rec: &Recording) -> Result<Track> {
     let pos = rec.positions()?;
-    anyhow::ensure!(pos.len() > 2, "{}: no positions", rec.meta.id);
+    if pos.len() <= 2 {
+        return Err(SimError::NoPositions {
+            id: rec.meta.id.clone(),
+        });
+    }
     Ok(Track {
         t0: pos[0].t_ns,
         dt: pos[1].t_ns - pos[0].t_ns,
@@ -66,19 +72,10 @@ fn track(rec: &Recording) -> anyhow::Result<Track> {
     })
 }
 
-fn nearest_frame(frames: &[FrameStamp], t: i64) -> usize {
-    match frames.binary_search_by_key(&t, |f| f.t_ns) {
-        Ok(i) => i,
-        Err(0) => 0,
-        Err(i) if i >= frames.len() => frames.len() - 1,
-        Err(i) => {
-            if t - frames[i - 1].t_ns < frames[i].t_ns - t {
-                i - 1
-            } else {
-                i
-            }
-        }
-    }
+/// The frame nearest to an event's midpoint (a tie goes to the later frame, as these statistics
+/// have always counted); None for a recording without frames.
+fn event_frame(frames: &[FrameStamp], start_ns: i64, end_ns: i64) -> Option<usize> {
+    nearest_frame_by(frames, (start_ns + end_ns) / 2, Tie::Later)
 }
 
 fn wrap(a: f64) -> f64 {
@@ -96,7 +93,7 @@ fn wrap(a: f64) -> f64 {
 type MaskEntry = (Option<u32>, Rle, Option<[f64; 2]>);
 type FrameMasks = Vec<MaskEntry>;
 
-fn load_masks(rec: &Recording, frames: &[FrameStamp]) -> anyhow::Result<Vec<FrameMasks>> {
+fn load_masks(rec: &Recording, frames: &[FrameStamp]) -> Result<Vec<FrameMasks>> {
     let mut out: Vec<FrameMasks> = vec![Vec::new(); frames.len()];
     rec.for_each_instances(|fi| {
         if let Some(slot) = out.get_mut(fi.frame as usize) {
@@ -122,7 +119,7 @@ fn hit(masks: &FrameMasks, p: (f64, f64)) -> Option<&MaskEntry> {
 }
 
 /// Computes [`RecordingStats`] from a recording's files.
-pub fn recording_stats(rec: &Recording) -> anyhow::Result<RecordingStats> {
+pub fn recording_stats(rec: &Recording) -> Result<RecordingStats> {
     let tr = track(rec)?;
     let frames = rec.frames()?;
     let masks = load_masks(rec, &frames)?;
@@ -146,8 +143,8 @@ pub fn recording_stats(rec: &Recording) -> anyhow::Result<RecordingStats> {
     let on = fix
         .iter()
         .filter(|e| {
-            let f = nearest_frame(&frames, (e.start_ns + e.end_ns) / 2);
-            hit(&masks[f], e.point.expect("filtered")).is_some()
+            event_frame(&frames, e.start_ns, e.end_ns)
+                .is_some_and(|f| hit(&masks[f], e.point.expect("filtered")).is_some())
         })
         .count();
     let count = |k: EventKind| events.iter().filter(|e| e.kind == k).count() as f64;
@@ -167,7 +164,7 @@ pub fn recording_stats(rec: &Recording) -> anyhow::Result<RecordingStats> {
 /// the walker's heading change over the next second opposite to that motion? Heading changes
 /// under 2° carry no sign, and over 60° are turns round at the end of a crossing; both are left
 /// out (for the gaze and the past-path guess alike).
-pub fn gaze_leads_heading(recs: &[Recording]) -> anyhow::Result<GazeLead> {
+pub fn gaze_leads_heading(recs: &[Recording]) -> Result<GazeLead> {
     let (mut n, mut agree, mut past) = (0usize, 0usize, 0usize);
     for rec in recs {
         let tr = track(rec)?;
@@ -179,7 +176,9 @@ pub fn gaze_leads_heading(recs: &[Recording]) -> anyhow::Result<GazeLead> {
             .filter(|e| e.kind == EventKind::Fixation)
         {
             let Some(p) = e.point else { continue };
-            let f = nearest_frame(&frames, (e.start_ns + e.end_ns) / 2);
+            let Some(f) = event_frame(&frames, e.start_ns, e.end_ns) else {
+                continue;
+            };
             let Some((_, _, Some(vel))) = hit(&masks[f], p) else {
                 continue;
             };
