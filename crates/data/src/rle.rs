@@ -41,13 +41,6 @@ pub enum RleError {
     },
 }
 
-/// For callers that still collect errors as plain messages (`Result<_, String>`) and use `?`.
-impl From<RleError> for String {
-    fn from(e: RleError) -> String {
-        e.to_string()
-    }
-}
-
 /// The JSON form written to files: compressed string counts, as pycocotools.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct RleJson {

@@ -66,14 +66,16 @@ impl PlannerMasks {
 }
 
 impl std::str::FromStr for PlannerMasks {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = gazenav_data::UnknownName;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s {
             "recorded" => Ok(PlannerMasks::Recorded),
             "shuffled" => Ok(PlannerMasks::Shuffled),
             "all_pedestrians" | "all-pedestrians" => Ok(PlannerMasks::AllPedestrians),
-            _ => Err(format!(
-                "planner masks {s:?}: expected recorded, shuffled or all_pedestrians"
+            _ => Err(gazenav_data::UnknownName::new(
+                "planner masks",
+                s,
+                "recorded, shuffled, all_pedestrians",
             )),
         }
     }

@@ -42,12 +42,16 @@ pub enum EvalMode {
 }
 
 impl std::str::FromStr for EvalMode {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = gazenav_data::UnknownName;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s {
             "teacher_forced" | "teacher-forced" => Ok(EvalMode::TeacherForced),
             "deployment" => Ok(EvalMode::Deployment),
-            _ => Err(format!("unknown mode {s:?} (teacher_forced, deployment)")),
+            _ => Err(gazenav_data::UnknownName::new(
+                "mode",
+                s,
+                "teacher_forced, deployment",
+            )),
         }
     }
 }
@@ -92,16 +96,18 @@ impl MaskSource {
 }
 
 impl std::str::FromStr for MaskSource {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = gazenav_data::UnknownName;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s {
             "predicted" => Ok(MaskSource::Predicted),
             "recorded" => Ok(MaskSource::Recorded),
             "shuffled" => Ok(MaskSource::Shuffled),
             "all_pedestrians" | "all-pedestrians" => Ok(MaskSource::AllPedestrians),
             "empty" => Ok(MaskSource::Empty),
-            _ => Err(format!(
-                "unknown mask source {s:?} (predicted, recorded, shuffled, all_pedestrians, empty)"
+            _ => Err(gazenav_data::UnknownName::new(
+                "mask source",
+                s,
+                "predicted, recorded, shuffled, all_pedestrians, empty",
             )),
         }
     }

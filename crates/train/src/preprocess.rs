@@ -3,6 +3,7 @@
 //! normalisation, gaze heatmaps, and instance masks at the model input. One implementation, so
 //! that a deployed model sees exactly what it was trained on.
 
+use crate::saliency::MaskError;
 use gazenav_data::FrameInstances;
 use std::collections::BTreeSet;
 
@@ -43,7 +44,7 @@ pub fn instance_pixels(
     fi: &FrameInstances,
     camera: (u32, u32),
     input: [usize; 2],
-) -> Result<Vec<InstancePixels>, String> {
+) -> Result<Vec<InstancePixels>, MaskError> {
     let (w, h) = camera;
     fi.instances
         .iter()
@@ -74,7 +75,7 @@ pub fn people_mask(
     fi: &FrameInstances,
     camera: (u32, u32),
     input: [usize; 2],
-) -> Result<Vec<f32>, String> {
+) -> Result<Vec<f32>, MaskError> {
     let (w, h) = camera;
     let mut union = vec![false; w as usize * h as usize];
     for inst in &fi.instances {

@@ -119,7 +119,7 @@ impl SaliencyMatcher {
         t: u64,
         frame: &FrameInstances,
         gaze: Option<[f64; 2]>,
-    ) -> Result<Saliency, String> {
+    ) -> Result<Saliency, MaskError> {
         let (w, h) = self.size;
         let px = gaze.map(|g| {
             let x = ((g[0] * w as f64).floor().max(0.0) as u32).min(w.saturating_sub(1));
@@ -165,14 +165,36 @@ impl SaliencyMatcher {
     }
 }
 
+/// Why an instance mask cannot be used.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MaskError {
+    /// The RLE does not decode.
+    #[error(transparent)]
+    Rle(#[from] gazenav_data::rle::RleError),
+    /// The mask is not of the camera's size.
+    #[error("mask is {width}×{height}, expected the camera's {camera_width}×{camera_height}")]
+    Size {
+        /// Mask width, px.
+        width: u32,
+        /// Mask height, px.
+        height: u32,
+        /// Camera width, px.
+        camera_width: u32,
+        /// Camera height, px.
+        camera_height: u32,
+    },
+}
+
 /// An instance's mask, checked to be of the camera size `(width, height)`.
-pub(crate) fn instance_mask(inst: &Instance, (w, h): (u32, u32)) -> Result<Rle, String> {
+pub(crate) fn instance_mask(inst: &Instance, (w, h): (u32, u32)) -> Result<Rle, MaskError> {
     let rle = Rle::from_json(&inst.mask)?;
     if (rle.width, rle.height) != (w, h) {
-        return Err(format!(
-            "mask is {}×{}, expected the camera's {w}×{h}",
-            rle.width, rle.height
-        ));
+        return Err(MaskError::Size {
+            width: rle.width,
+            height: rle.height,
+            camera_width: w,
+            camera_height: h,
+        });
     }
     Ok(rle)
 }
