@@ -10,7 +10,6 @@ pub mod format;
 pub mod import;
 pub mod rle;
 pub mod samples;
-pub mod shared;
 pub mod summary;
 pub mod sync;
 pub mod time;

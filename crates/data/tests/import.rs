@@ -6,8 +6,7 @@ use gazenav_data::{open_dataset, summary::summarize, DataError, EventKind, Recor
 use std::path::{Path, PathBuf};
 
 fn shared_gaze() -> PathBuf {
-    gazenav_data::shared::find_from(Path::new(env!("CARGO_MANIFEST_DIR")), "gaze")
-        .expect("../shared/data/gaze not found")
+    gazenav_testkit::shared_data!("gaze")
 }
 
 fn copy_dir(src: &Path, dst: &Path) {

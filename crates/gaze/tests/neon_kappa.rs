@@ -5,22 +5,9 @@ use gazenav_gaze::{
 };
 use std::path::PathBuf;
 
-/// Finds `shared/data/gaze/neon_demo_recording_csv` from the crate directory (tests run there) or
-/// from the workspace root; None if the shared data is not present.
-fn neon_demo() -> Option<PathBuf> {
-    let mut dir = std::env::current_dir().ok()?;
-    for _ in 0..5 {
-        let p = dir.join("shared/data/gaze/neon_demo_recording_csv");
-        if p.join("gaze.csv").exists() {
-            return Some(p);
-        }
-        let p = dir.join("../shared/data/gaze/neon_demo_recording_csv");
-        if p.join("gaze.csv").exists() {
-            return Some(p);
-        }
-        dir = dir.parent()?.to_path_buf();
-    }
-    None
+/// `shared/data/gaze/neon_demo_recording_csv` (`GAZENAV_SHARED_DATA` honoured).
+fn neon_demo() -> PathBuf {
+    gazenav_testkit::shared_data!("gaze/neon_demo_recording_csv")
 }
 
 /// Reference labels: Neon's fixation id column of gaze.csv (sample inside a Neon fixation).
@@ -34,8 +21,7 @@ fn neon_reference(dir: &std::path::Path) -> Vec<bool> {
 }
 
 fn kappa(method: Method, dispersion_deg: f64) -> f64 {
-    let dir =
-        neon_demo().expect("shared data: ../shared/data/gaze/neon_demo_recording_csv not found");
+    let dir = neon_demo();
     let cam = read_camera(dir.join("scene_camera.json")).unwrap();
     let mut ours = vec![];
     let params = Params {

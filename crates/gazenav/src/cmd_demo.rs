@@ -52,16 +52,21 @@ pub struct DemoArgs {
 /// cores (docs/train.md has the timings).
 pub const DEFAULT_EPOCHS: usize = 4;
 
+/// The shared folder (the one holding `data/`): `--shared`, else the parent of
+/// `$GAZENAV_SHARED_DATA` (which names the `data` folder itself, as for the tests), else the first
+/// `shared/` with a `data/` beside the current folder or one of its ancestors. Nothing of the
+/// build machine is baked into the binary.
 fn find_shared(given: &Option<PathBuf>) -> Option<PathBuf> {
     if let Some(p) = given {
         return Some(p.clone());
     }
-    let mut bases = vec![std::env::current_dir().ok()?];
-    bases.push(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../.."));
-    bases
-        .into_iter()
-        .map(|b| b.join("../shared"))
-        .find(|p| p.join("data").exists())
+    if let Some(data) = std::env::var_os("GAZENAV_SHARED_DATA") {
+        return PathBuf::from(data).parent().map(Path::to_path_buf);
+    }
+    let cwd = std::env::current_dir().ok()?;
+    cwd.ancestors()
+        .map(|a| a.join("shared"))
+        .find(|p| p.join("data").is_dir())
 }
 
 /// Runs the demo.

@@ -12,21 +12,7 @@ use gazenav_perception::mot::{group_by_frame, read_detections};
 use gazenav_perception::{Detection, Sort, SortConfig};
 
 fn det_path() -> PathBuf {
-    let rel = "mot15/TUD-Campus/det/det.txt";
-    if let Some(root) = std::env::var_os("GAZENAV_SHARED_DATA") {
-        return PathBuf::from(root).join(rel);
-    }
-    let crate_dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    // Also try the resolved path, for a crate reached through a symbolic link.
-    let resolved = crate_dir
-        .canonicalize()
-        .unwrap_or_else(|_| crate_dir.clone());
-    crate_dir
-        .ancestors()
-        .chain(resolved.ancestors())
-        .map(|a| a.join("shared/data").join(rel))
-        .find(|p| p.exists())
-        .expect("shared/data/mot15/TUD-Campus/det/det.txt not found above the crate (set GAZENAV_SHARED_DATA)")
+    gazenav_testkit::shared_data!("mot15/TUD-Campus/det/det.txt")
 }
 
 fn bench_sort(c: &mut Criterion) {

@@ -68,7 +68,3 @@ pub fn eval_baseline(
     let folds = folds_for(fold)?;
     benchmark(data, &folds, model.predictor().as_mut())
 }
-
-/// Finds `shared/data/<rel>` for tests and tools (`$GAZENAV_SHARED_DATA/<rel>`, else the first
-/// ancestor of `start` holding `shared/data/<rel>`); the one implementation is in `gazenav_data`.
-pub use gazenav_data::shared::find_from as find_shared_data;

@@ -3,11 +3,10 @@
 use std::path::PathBuf;
 
 use gazenav_traj::ethucy::{load_split, Split, WindowConfig};
-use gazenav_traj::{benchmark, find_shared_data, ConstantVelocity, Linear, SCENES};
+use gazenav_traj::{benchmark, ConstantVelocity, Linear, SCENES};
 
 fn data() -> PathBuf {
-    find_shared_data(env!("CARGO_MANIFEST_DIR").as_ref(), "ethucy")
-        .expect("shared/data/ethucy not found above the crate (set GAZENAV_SHARED_DATA)")
+    gazenav_testkit::shared_data!("ethucy")
 }
 
 #[test]

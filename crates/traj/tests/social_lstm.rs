@@ -370,8 +370,7 @@ fn ego_agent_is_pooled_but_not_predicted_or_scored() {
 fn train_and_eval_run_on_ethucy_fold() {
     use gazenav_traj::train::{eval_run, train_folds, Progress, SocialLstmPredictor};
     use gazenav_traj::Predictor;
-    let data = gazenav_traj::find_shared_data(env!("CARGO_MANIFEST_DIR").as_ref(), "ethucy")
-        .expect("shared/data/ethucy not found above the crate (set GAZENAV_SHARED_DATA)");
+    let data = gazenav_testkit::shared_data!("ethucy");
     let d = dev();
     let run = tempfile::tempdir().unwrap();
     let cfg = TrainConfig {

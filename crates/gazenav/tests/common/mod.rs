@@ -1,13 +1,12 @@
 //! Helpers shared by the binary's integration tests.
 #![allow(dead_code)]
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Command, Output};
 
-/// `../shared/data/REL`, found from this crate.
+/// `../shared/data/REL`, found from this crate (`GAZENAV_SHARED_DATA` honoured).
 pub fn shared(rel: &str) -> PathBuf {
-    gazenav_data::shared::find_from(Path::new(env!("CARGO_MANIFEST_DIR")), rel)
-        .unwrap_or_else(|| panic!("../shared/data/{rel} not found"))
+    gazenav_testkit::shared_data!(rel)
 }
 
 /// Runs the built `gazenav` binary.
