@@ -261,7 +261,7 @@ fn nan_coordinates() {
     let tmp = tempfile::tempdir().unwrap();
     let src = native_copy(tmp.path());
     modify(&src.join("gaze_200hz.raw"), |b| {
-        b[42 * 8..42 * 8 + 4].copy_from_slice(&f32::NAN.to_le_bytes())
+        b[42 * 8..42 * 8 + 4].copy_from_slice(&f32::NAN.to_le_bytes());
     });
     expect_error(
         &src,
@@ -289,7 +289,7 @@ fn gaze_far_outside_the_image() {
     let tmp = tempfile::tempdir().unwrap();
     let src = native_copy(tmp.path());
     modify(&src.join("gaze_200hz.raw"), |b| {
-        b[7 * 8..7 * 8 + 4].copy_from_slice(&5000.0f32.to_le_bytes())
+        b[7 * 8..7 * 8 + 4].copy_from_slice(&5000.0f32.to_le_bytes());
     });
     expect_error(
         &src,
@@ -378,7 +378,7 @@ fn failed_import_keeps_existing_dataset() {
     .unwrap();
     let src = native_copy(tmp.path());
     modify(&src.join("gaze_200hz.raw"), |b| {
-        b[3 * 8..3 * 8 + 4].copy_from_slice(&f32::INFINITY.to_le_bytes())
+        b[3 * 8..3 * 8 + 4].copy_from_slice(&f32::INFINITY.to_le_bytes());
     });
     assert!(import_one(
         &src,

@@ -48,7 +48,7 @@ impl Task for Regression {
         use rand::SeedableRng;
         let mut order: Vec<usize> = (0..self.xs.len()).collect();
         order.shuffle(&mut rand_chacha::ChaCha8Rng::seed_from_u64(seed));
-        order.chunks(8).map(|c| c.to_vec()).collect()
+        order.chunks(8).map(<[usize]>::to_vec).collect()
     }
 
     fn batch(&self, plan: &Vec<usize>, dev: &Device) -> Self::Batch {
@@ -99,7 +99,9 @@ fn run(
     dir: &Path,
     resume: bool,
 ) -> Result<(Line, FitState), EngineError> {
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = SERIAL
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
     let dev = Device::flex().autodiff();
     init_seed(&dev, c.seed, 0);
     let m = Line::new(&dev);

@@ -1,6 +1,9 @@
 //! I-VT throughput on the samples of `bench/ivt_pymovements.py` (same formula): 200 000 samples
 //! at 1000 Hz, 0.05 deg/px, fixed 30 deg/s (as pymovements) and the adaptive default.
 
+// `criterion_group!` generates a public function without documentation.
+#![allow(missing_docs)]
+
 use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
 use gazenav_gaze::{detect, estimate_noise, Params, Projection, Sample, Threshold};
 
@@ -52,7 +55,7 @@ fn bench(c: &mut Criterion) {
                     black_box(l);
                 },
             )
-        })
+        });
     });
     let adaptive = Params::default();
     g.bench_function("adaptive_two_pass", |b| {
@@ -68,7 +71,7 @@ fn bench(c: &mut Criterion) {
                     black_box(l);
                 },
             )
-        })
+        });
     });
     g.finish();
 }

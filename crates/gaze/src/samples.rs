@@ -243,7 +243,7 @@ pub fn read_camera(path: impl AsRef<Path>) -> Result<Camera> {
     };
     let dim = |name: &str, d: u32| {
         v.get(name)
-            .and_then(|x| x.as_u64())
+            .and_then(serde_json::Value::as_u64)
             .map(|x| x as u32)
             .unwrap_or(d)
     };

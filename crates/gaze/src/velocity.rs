@@ -195,7 +195,7 @@ mod tests {
             let t = i as f64 * 5.0;
             let ts = t / 1000.0;
             d.push(pt(t, 3.0 * ts * ts + 20.0 * ts), &mut |p, s| {
-                got.push((p.t_ns, s.speed()))
+                got.push((p.t_ns, s.speed()));
             });
         }
         d.end_segment(&mut |p, s| got.push((p.t_ns, s.speed())));

@@ -134,7 +134,7 @@ pub fn run(a: SimulateArgs) -> anyhow::Result<()> {
     );
     let started = std::time::Instant::now();
     let dirs = simulate_dataset(&a.out, &recordings, &mut |done, _| {
-        bar.set_position(done as u64)
+        bar.set_position(done as u64);
     })?;
     bar.finish_and_clear();
     let el = started.elapsed().as_secs_f64();

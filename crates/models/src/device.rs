@@ -57,7 +57,7 @@ impl DeviceChoice {
 
     /// The same device with automatic differentiation, for training.
     pub fn training_device(self) -> Result<Device, DeviceError> {
-        self.device().map(|d| d.autodiff())
+        self.device().map(burn::tensor::Device::autodiff)
     }
 }
 

@@ -255,7 +255,7 @@ mod tests {
                 format!(
                     "{n} {}",
                     s.iter()
-                        .map(|d| d.to_string())
+                        .map(std::string::ToString::to_string)
                         .collect::<Vec<_>>()
                         .join(",")
                 )

@@ -5,6 +5,9 @@
 //! Only the tracker's per-frame `update` is timed, as sort.py's demo times it: the detections are
 //! parsed and grouped by frame beforehand.
 
+// `criterion_group!` generates a public function without documentation.
+#![allow(missing_docs)]
+
 use std::path::PathBuf;
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
@@ -38,7 +41,7 @@ fn bench_sort(c: &mut Criterion) {
                 n += t.update(black_box(f)).len();
             }
             black_box(n)
-        })
+        });
     });
     g.finish();
 }

@@ -149,7 +149,7 @@ pub fn camera_poses(
                 if let Some(p) = &prev {
                     let b = boxes
                         .get(&frames[k - 1].index)
-                        .map(|v| v.as_slice())
+                        .map(std::vec::Vec::as_slice)
                         .unwrap_or(&[]);
                     let g = GridFlow::compute(p, &img, b, &cfg.grid);
                     motions.push(ego_motion_from_flow(&g, &gc, &cfg.ego));

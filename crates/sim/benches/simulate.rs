@@ -1,6 +1,9 @@
 //! Simulation speed: seconds of recording (23 pedestrians in view on average, 160×120 frames at
 //! 30 Hz, 200 Hz gaze, everything written to disk) per second of wall time on one core.
 
+// `criterion_group!` generates a public function without documentation.
+#![allow(missing_docs)]
+
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use gazenav_data::Scenario;
 use gazenav_sim::participant::Participant;

@@ -135,7 +135,7 @@ pub fn recording_stats(rec: &Recording) -> Result<RecordingStats> {
     }
     let mean_speed = dist / (k as f64 * tr.dt as f64 * 1e-9).max(1e-9);
     let mean_instances =
-        masks.iter().map(|m| m.len()).sum::<usize>() as f64 / frames.len().max(1) as f64;
+        masks.iter().map(std::vec::Vec::len).sum::<usize>() as f64 / frames.len().max(1) as f64;
     let fix: Vec<_> = events
         .iter()
         .filter(|e| e.kind == EventKind::Fixation && e.point.is_some())

@@ -15,6 +15,9 @@
 //! `GAZENAV_BENCH_PROFILE=1` first prints each training step's forward/backward/clip/optimiser
 //! split (median of 3) and the parameter counts (compare with the twin's).
 
+// `criterion_group!` generates a public function without documentation.
+#![allow(missing_docs)]
+
 use burn::module::Module;
 use burn::optim::{AdamWConfig, GradientsParams};
 use burn::tensor::{Device, Distribution, Tensor};
@@ -251,7 +254,7 @@ fn train_step(c: &mut Criterion) {
                         t.step();
                     }
                     t0.elapsed()
-                })
+                });
             });
         }
         g.finish();
@@ -322,7 +325,7 @@ fn control_step(c: &mut Criterion) {
                         t += 1;
                     }
                     el
-                })
+                });
             });
         }
         g.finish();
@@ -330,7 +333,7 @@ fn control_step(c: &mut Criterion) {
     let mut m = SaliencyMatcher::new(SaliencyParams::default(), CAMERA.0, CAMERA.1);
     let inst = synthetic_instances(0, CAMERA);
     c.bench_function("ssm/synthetic", |b| {
-        b.iter(|| m.step(0, &inst, Some([0.5, 0.5])).expect("ssm"))
+        b.iter(|| m.step(0, &inst, Some([0.5, 0.5])).expect("ssm"));
     });
 }
 

@@ -657,9 +657,9 @@ mod tests {
                 _ => panic!("step {t}: plan presence differs"),
             }
             if x.mask.iter().all(|&v| v == 0.0) {
-                empty += 1
+                empty += 1;
             } else {
-                full += 1
+                full += 1;
             }
         }
         eprintln!(

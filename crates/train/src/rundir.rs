@@ -55,7 +55,7 @@ impl RunDir {
 /// The device named `name` (`flex`, `cuda[:N]`, `wgpu`).
 pub fn device_of(name: &str) -> anyhow::Result<Device> {
     name.parse::<DeviceChoice>()
-        .and_then(|d| d.device())
+        .and_then(gazenav_models::DeviceChoice::device)
         .map_err(|e| anyhow::anyhow!(e))
 }
 

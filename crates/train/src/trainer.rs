@@ -65,7 +65,7 @@ pub fn epoch_batches(train: &[Window], b: &Batching, stream_seed: u64) -> Vec<Ve
     runs.shuffle(&mut rng);
     let flat: Vec<usize> = runs.into_iter().flatten().collect();
     flat.chunks(b.batch_size.max(1))
-        .map(|c| c.to_vec())
+        .map(<[usize]>::to_vec)
         .collect()
 }
 

@@ -70,7 +70,9 @@ impl Progress for StopAfter {
 
 #[test]
 fn tiny_training_lowers_the_loss() {
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = SERIAL
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
     let tmp = tempfile::tempdir().unwrap();
     let data = tmp.path().join("data");
     dataset(&data);
@@ -89,7 +91,9 @@ fn tiny_training_lowers_the_loss() {
 
 #[test]
 fn resume_equals_uninterrupted_and_eval_is_finite() {
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = SERIAL
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
     let tmp = tempfile::tempdir().unwrap();
     let data = tmp.path().join("data");
     dataset(&data);
@@ -161,7 +165,9 @@ fn optimiser_state_carries_across_phases_through_files() {
     use burn::optim::{AdamWConfig, GradientsParams, ModuleOptimizer};
     use burn::tensor::{Distribution, Tensor};
     use gazenav_engine::{load_model, save_model};
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = SERIAL
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
     let tmp = tempfile::tempdir().unwrap();
     let dev = Device::flex().autodiff();
     dev.seed(11);
@@ -201,7 +207,9 @@ fn vint_and_planner_frame_encoders_start_equal() {
     use burn::tensor::{Distribution, Tensor};
     use gazenav_engine::stream_seed;
     use gazenav_models::{FrameBatch, PlannerInput, Vint};
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = SERIAL
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
     let (p, dev) = (ModelPreset::tiny(), Device::flex().autodiff());
     let steps = p.past + 1;
     let [h, w] = p.input;
@@ -244,7 +252,9 @@ fn vint_and_planner_frame_encoders_start_equal() {
 #[test]
 fn planner_mask_ablation_changes_what_the_planner_sees() {
     use gazenav_train::PlannerMasks;
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = SERIAL
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
     let tmp = tempfile::tempdir().unwrap();
     let data = tmp.path().join("data");
     dataset(&data);
@@ -279,7 +289,9 @@ fn engine_clipping_bounds_an_efficientnet_gradient() {
     use burn::tensor::{Distribution, Tensor};
     use gazenav_engine::clip_grad_norm;
     use gazenav_models::EfficientNetConfig;
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = SERIAL
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
     let dev = Device::flex().autodiff();
     let net = EfficientNetConfig::small()
         .with_num_classes(Some(3))

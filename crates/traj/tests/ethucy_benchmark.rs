@@ -21,7 +21,7 @@ fn sgan_window_counts_match_readme() {
     ];
     for (scene, (nw, nt)) in SCENES.iter().zip(expected) {
         let w = load_split(&data(), scene, Split::Test, &WindowConfig::default()).unwrap();
-        let t: usize = w.iter().map(|w| w.len()).sum();
+        let t: usize = w.iter().map(gazenav_traj::Window::len).sum();
         assert_eq!((w.len(), t), (nw, nt), "{scene}");
     }
     // Without the min-ped filter.
@@ -32,7 +32,11 @@ fn sgan_window_counts_match_readme() {
     };
     for (scene, nt) in SCENES.iter().zip(nofilter) {
         let w = load_split(&data(), scene, Split::Test, &cfg).unwrap();
-        assert_eq!(w.iter().map(|w| w.len()).sum::<usize>(), nt, "{scene}");
+        assert_eq!(
+            w.iter().map(gazenav_traj::Window::len).sum::<usize>(),
+            nt,
+            "{scene}"
+        );
     }
 }
 

@@ -228,7 +228,10 @@ fn best_of_k_is_seeded_and_finite() {
     let (det, best) = evaluate_model(&model, &net, &w, 20, 9, 8, &d, "s");
     let (_, best2) = evaluate_model(&model, &net, &w, 20, 9, 8, &d, "s");
     assert_eq!(best.ade, best2.ade, "sampling is seeded");
-    assert_eq!(det.trajectories, w.iter().map(|x| x.len()).sum::<usize>());
+    assert_eq!(
+        det.trajectories,
+        w.iter().map(gazenav_traj::Window::len).sum::<usize>()
+    );
     assert!(best.ade.is_finite() && best.fde.is_finite());
 }
 

@@ -6,7 +6,7 @@ pub fn median(v: &[f64]) -> Option<f64> {
         return None;
     }
     let mut s = v.to_vec();
-    s.sort_by(|a, b| a.total_cmp(b));
+    s.sort_by(f64::total_cmp);
     let n = s.len();
     Some(if n % 2 == 1 {
         s[n / 2]
@@ -26,7 +26,7 @@ pub fn silverman(v: &[f64]) -> f64 {
         0.0
     };
     let mut s = v.to_vec();
-    s.sort_by(|a, b| a.total_cmp(b));
+    s.sort_by(f64::total_cmp);
     let q = |p: f64| {
         let i = p * (s.len() - 1) as f64;
         let (a, b) = (i.floor() as usize, i.ceil() as usize);

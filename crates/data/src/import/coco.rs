@@ -64,7 +64,7 @@ impl CocoImport {
         let d: String = stem
             .chars()
             .rev()
-            .take_while(|c| c.is_ascii_digit())
+            .take_while(char::is_ascii_digit)
             .collect::<Vec<_>>()
             .into_iter()
             .rev()
@@ -102,13 +102,13 @@ impl CocoImport {
         for (k, img) in images.iter().enumerate() {
             let id = img
                 .get("id")
-                .and_then(|x| x.as_i64())
+                .and_then(serde_json::Value::as_i64)
                 .ok_or_else(|| DataError::file(p, format!("images[{k}]: no integer \"id\"")))?;
             let frame = match self.matching {
                 FrameMatch::Index => img
                     .get("frame_index")
                     .or_else(|| img.get("frame_id"))
-                    .and_then(|x| x.as_i64())
+                    .and_then(serde_json::Value::as_i64)
                     .or_else(|| {
                         img.get("file_name")
                             .and_then(|x| x.as_str())
@@ -118,7 +118,7 @@ impl CocoImport {
                 FrameMatch::Timestamp => {
                     let t = img
                         .get("timestamp_ns")
-                        .and_then(|x| x.as_i64())
+                        .and_then(serde_json::Value::as_i64)
                         .ok_or_else(|| DataError::file(p, format!("images[{k}]: no integer \"timestamp_ns\" to match by timestamp")))?;
                     nearest_frame(frames, t)
                         .ok_or_else(|| DataError::file(p, "recording has no frames"))?
@@ -139,19 +139,24 @@ impl CocoImport {
         let mut out: BTreeMap<u32, Vec<Instance>> = BTreeMap::new();
         for (k, a) in anns.iter().enumerate() {
             let ctx = |m: String| DataError::file(p, format!("annotations[{k}]: {m}"));
-            if let (Some(cat), Some(c)) =
-                (self.category, a.get("category_id").and_then(|x| x.as_i64()))
-            {
+            if let (Some(cat), Some(c)) = (
+                self.category,
+                a.get("category_id").and_then(serde_json::Value::as_i64),
+            ) {
                 if c != cat {
                     continue;
                 }
             }
-            if a.get("score").and_then(|x| x.as_f64()).unwrap_or(1.0) < self.min_score {
+            if a.get("score")
+                .and_then(serde_json::Value::as_f64)
+                .unwrap_or(1.0)
+                < self.min_score
+            {
                 continue;
             }
             let image_id = a
                 .get("image_id")
-                .and_then(|x| x.as_i64())
+                .and_then(serde_json::Value::as_i64)
                 .ok_or_else(|| ctx("no integer image_id".into()))?;
             let frame = if images.is_empty() {
                 image_id as u32
@@ -178,7 +183,7 @@ impl CocoImport {
                 .get("track_id")
                 .or_else(|| a.get("instance_id"))
                 .or_else(|| a.get("attributes").and_then(|x| x.get("track_id")))
-                .and_then(|x| x.as_u64())
+                .and_then(serde_json::Value::as_u64)
                 .map(|x| x as u32);
             out.entry(frame).or_default().push(Instance {
                 track_id,

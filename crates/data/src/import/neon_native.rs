@@ -82,7 +82,7 @@ pub fn read_info(path: &Path) -> Result<NeonInfo> {
     };
     let start_time = v
         .get("start_time")
-        .and_then(|x| x.as_i64())
+        .and_then(serde_json::Value::as_i64)
         .ok_or_else(|| DataError::file(path, "field start_time missing or not an integer"))?;
     let offset = match v.get("gaze_offset") {
         Some(serde_json::Value::Array(a)) if a.len() == 2 => {
@@ -100,7 +100,10 @@ pub fn read_info(path: &Path) -> Result<NeonInfo> {
         recording_id: s("recording_id"),
         wearer_id: s("wearer_id"),
         start_time,
-        duration: v.get("duration").and_then(|x| x.as_i64()).unwrap_or(0),
+        duration: v
+            .get("duration")
+            .and_then(serde_json::Value::as_i64)
+            .unwrap_or(0),
         app_version: s("app_version"),
         gaze_offset: offset,
         raw: v,
@@ -229,7 +232,7 @@ pub fn read_fixations(dir: &Path, offset: (f64, f64)) -> Result<(Vec<EyeEvent>, 
                         start_ns: s,
                         end_ns: e,
                         point: Some((mx + offset.0, my + offset.1)),
-                    })
+                    });
                 }
                 0 => sac.push(EyeEvent {
                     kind: EventKind::Saccade,

@@ -42,7 +42,7 @@ impl Stage {
         match self {
             Stage::Ivt(ivt) => {
                 let vel = head.map_or(vel, |(flow, proj)| flow.compensate(proj, &pt, vel));
-                ivt.push(params, pt, vel, sink)
+                ivt.push(params, pt, vel, sink);
             }
             Stage::Idt(idt) => idt.push(params, pt, sink),
         }

@@ -72,7 +72,7 @@ impl Idt {
                 .win
                 .iter()
                 .skip(1)
-                .fold(Bounds::of(&self.win[0]), |b, q| b.with(q));
+                .fold(Bounds::of(&self.win[0]), Bounds::with);
             if b.dispersion() <= p.dispersion_threshold_deg {
                 self.fix = Some(b);
                 let first = self.win[0];
