@@ -150,9 +150,9 @@ pub struct TrainConfig {
 /// Default peak learning rate of a preset: the paper's 1e-4 for `paper`; 1e-3 for `tiny`.
 ///
 /// Why `tiny` differs: the paper's rate is set for 200 epochs. In the demo's budget (4 epochs,
-/// ≈ 130 AdamW steps, half of them warm-up) the tiny ViNT at 1e-4 ends at ADE 0.0970 m on the
-/// default split — no better than always predicting the mean training future (0.0957 m,
-/// `--example waypoint_baselines`); at 1e-3 it reaches 0.0678 m (docs/train.md).
+/// ≈ 130 AdamW steps, half of them warm-up) the tiny ViNT at 1e-4 ends no better than always
+/// predicting the mean training future, and at 1e-3 well below it (measured in docs/train.md,
+/// "Why the tiny preset's learning rate").
 pub fn preset_lr(preset: &str) -> f64 {
     if preset == "tiny" {
         1e-3

@@ -11,10 +11,10 @@
 //! masks, in frame s, of the pedestrians salient at t (frame t itself shows `M_t`).
 //!
 //! Why per step by default: with the authors' 15 px window and 2.8 s memory the salient set
-//! changes in 90 % of steps, so under `CurrentSet` almost every (sample, context frame) is a mask
-//! of its own — 368 distinct masks per 64-sample training batch instead of 104 — and a tiny
-//! planner step takes 6.6 s instead of 2.5 s (`--example mask_batch_cost`, default dataset). The
-//! two differ: the mean IoU of `M_s` and `S_t` drawn in frame s is 0.70.
+//! changes in most steps, so under `CurrentSet` almost every (sample, context frame) is a mask of
+//! its own — several times more distinct masks per batch — and a planner step is several times
+//! slower (`--example mask_batch_cost`; the figures are in docs/train.md, "Protocols and
+//! settings").
 
 use crate::preprocess::{
     heatmap_sigma, instance_pixels, people_mask, resize_mask, set_mask, to_input, InstancePixels,

@@ -17,7 +17,7 @@
 //! ViNT is over the same number of epochs, on the same batches in the same order, and differs
 //! from it only by its architecture, its inputs and β's term (a paired comparison). Why:
 //! with a fresh optimiser and a second warm-up back to the peak rate, phase 2 sometimes undid
-//! phase 0 (seed 2: following ADE 0.093 → 0.130 m; docs/train.md).
+//! phase 0 (measured in docs/train.md).
 //!
 //! The planner trains on saliency masks from Semantic Saliency Matching with the **recorded**
 //! gaze (teacher forcing: the best available saliency, and it decouples the planner from the
