@@ -193,9 +193,13 @@ impl TrainConfig {
     }
 
     /// The model preset.
-    pub fn model_preset(&self) -> anyhow::Result<ModelPreset> {
-        ModelPreset::by_name(&self.preset)
-            .ok_or_else(|| anyhow::anyhow!("unknown preset {:?} (tiny, paper)", self.preset))
+    pub fn model_preset(&self) -> crate::error::Result<ModelPreset> {
+        ModelPreset::by_name(&self.preset).ok_or_else(|| {
+            crate::error::TrainError::Invalid(format!(
+                "unknown preset {:?} (tiny, paper)",
+                self.preset
+            ))
+        })
     }
 
     /// Semantic Saliency Matching's parameters.

@@ -16,6 +16,7 @@
 //! slower (`--example mask_batch_cost`; the figures are in docs/train.md, "Protocols and
 //! settings").
 
+use crate::error::{Result, TrainError};
 use crate::preprocess::{
     heatmap_sigma, instance_pixels, people_mask, resize_mask, set_mask, to_input, InstancePixels,
 };
@@ -161,7 +162,7 @@ impl Data {
 }
 
 /// Loads every recording of `dir` (or only those in `only`) as `cfg` says.
-pub fn load(dir: &Path, cfg: &LoadConfig, only: Option<&[String]>) -> anyhow::Result<Data> {
+pub fn load(dir: &Path, cfg: &LoadConfig, only: Option<&[String]>) -> Result<Data> {
     let mut recs = vec![];
     for rec in open_dataset(dir)? {
         if only.is_some_and(|o| !o.contains(&rec.meta.id)) {
@@ -169,7 +170,12 @@ pub fn load(dir: &Path, cfg: &LoadConfig, only: Option<&[String]>) -> anyhow::Re
         }
         recs.push(load_recording(&rec, cfg)?);
     }
-    anyhow::ensure!(!recs.is_empty(), "no recordings in {}", dir.display());
+    if recs.is_empty() {
+        return Err(TrainError::Empty {
+            what: "recordings",
+            path: dir.to_path_buf(),
+        });
+    }
     Ok(Data {
         recs,
         input: cfg.input,
@@ -178,7 +184,7 @@ pub fn load(dir: &Path, cfg: &LoadConfig, only: Option<&[String]>) -> anyhow::Re
     })
 }
 
-fn load_recording(rec: &Recording, cfg: &LoadConfig) -> anyhow::Result<RecData> {
+fn load_recording(rec: &Recording, cfg: &LoadConfig) -> Result<RecData> {
     let input = cfg.input;
     let steps = synchronise(rec, &SyncConfig::default())?;
     let cam = (rec.meta.camera.width, rec.meta.camera.height);
@@ -217,18 +223,25 @@ fn load_recording(rec: &Recording, cfg: &LoadConfig) -> anyhow::Result<RecData> 
         .iter()
         .enumerate()
         .map(|(s, fi)| {
-            people_mask(fi, cam, input).map_err(|e| anyhow::anyhow!("{}: step {s}: {e}", data.id))
+            people_mask(fi, cam, input).map_err(|source| TrainError::Mask {
+                recording: data.id.clone(),
+                step: s,
+                source,
+            })
         })
-        .collect::<anyhow::Result<_>>()?;
+        .collect::<Result<_>>()?;
     data.instance_pixels = data
         .instances
         .iter()
         .enumerate()
         .map(|(s, fi)| {
-            instance_pixels(fi, cam, input)
-                .map_err(|e| anyhow::anyhow!("{}: step {s}: {e}", data.id))
+            instance_pixels(fi, cam, input).map_err(|source| TrainError::Mask {
+                recording: data.id.clone(),
+                step: s,
+                source,
+            })
         })
-        .collect::<anyhow::Result<_>>()?;
+        .collect::<Result<_>>()?;
     data.visible = data
         .instances
         .iter()
@@ -252,14 +265,18 @@ pub fn match_saliency(
     gaze: &[Option<[f64; 2]>],
     input: [usize; 2],
     params: SaliencyParams,
-) -> anyhow::Result<SaliencySteps> {
+) -> Result<SaliencySteps> {
     let (w, h) = rec.camera;
     let mut m = SaliencyMatcher::new(params, w, h);
     let (mut masks, mut ids) = (vec![], vec![]);
     for (s, fi) in rec.instances.iter().enumerate() {
         let sal = m
             .step(s as u64, fi, gaze[s])
-            .map_err(|e| anyhow::anyhow!("{}: step {s}: {e}", rec.id))?;
+            .map_err(|source| TrainError::Mask {
+                recording: rec.id.clone(),
+                step: s,
+                source,
+            })?;
         masks.push(resize_mask(&sal.mask, w as usize, h as usize, input));
         ids.push(sal.ids);
     }

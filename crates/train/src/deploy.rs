@@ -33,6 +33,7 @@
 //! gaze, so the masks of those steps exist when the planner needs them.
 
 use crate::dataset::ContextMasks;
+use crate::error::{Result, TrainError};
 use crate::preprocess::{
     heatmap, heatmap_sigma, instance_pixels, people_mask, resize_mask, set_mask, InstancePixels,
 };
@@ -239,17 +240,15 @@ impl Pipeline {
     ///
     /// # Errors
     /// If an instance mask is malformed or not of the camera size.
-    pub fn step(
-        &mut self,
-        frame: &[f32],
-        instances: &FrameInstances,
-    ) -> anyhow::Result<ControlOutput> {
+    pub fn step(&mut self, frame: &[f32], instances: &FrameInstances) -> Result<ControlOutput> {
         let [h, w] = self.input;
-        anyhow::ensure!(
-            frame.len() == 3 * h * w,
-            "frame has {} values, the model input needs 3·{h}·{w}",
-            frame.len()
-        );
+        if frame.len() != 3 * h * w {
+            return Err(TrainError::Invalid(format!(
+                "frame {}: {} values, the model input needs 3·{h}·{w}",
+                self.t,
+                frame.len()
+            )));
+        }
         let out = match self.mode {
             CacheMode::Cached => self.step_cached(frame, instances)?,
             CacheMode::Uncached => self.step_uncached(frame, instances)?,
@@ -259,15 +258,21 @@ impl Pipeline {
     }
 
     /// The union of the instances' masks at the model input (the Gaze Predictor's pedestrians).
-    fn people(&self, instances: &FrameInstances) -> anyhow::Result<Vec<f32>> {
-        people_mask(instances, self.camera, self.input)
-            .map_err(|e| anyhow::anyhow!("step {}: {e}", self.t))
+    fn people(&self, instances: &FrameInstances) -> Result<Vec<f32>> {
+        people_mask(instances, self.camera, self.input).map_err(|source| TrainError::FrameMask {
+            frame: self.t,
+            source,
+        })
     }
 
     /// The instances' pixels at the model input.
-    fn pixels(&self, instances: &FrameInstances) -> anyhow::Result<Vec<InstancePixels>> {
-        instance_pixels(instances, self.camera, self.input)
-            .map_err(|e| anyhow::anyhow!("step {}: {e}", self.t))
+    fn pixels(&self, instances: &FrameInstances) -> Result<Vec<InstancePixels>> {
+        instance_pixels(instances, self.camera, self.input).map_err(|source| {
+            TrainError::FrameMask {
+                frame: self.t,
+                source,
+            }
+        })
     }
 
     /// Mask tokens of `mask`, the all-zero mask's computed once.
@@ -288,12 +293,15 @@ impl Pipeline {
         &mut self,
         instances: &FrameInstances,
         gaze: Option<[f32; 2]>,
-    ) -> anyhow::Result<(BTreeSet<u32>, Vec<f32>)> {
+    ) -> Result<(BTreeSet<u32>, Vec<f32>)> {
         let g = gaze.map(|g| [g[0] as f64, g[1] as f64]);
-        let s = self
-            .matcher
-            .step(self.t, instances, g)
-            .map_err(|e| anyhow::anyhow!("step {}: {e}", self.t))?;
+        let s =
+            self.matcher
+                .step(self.t, instances, g)
+                .map_err(|source| TrainError::FrameMask {
+                    frame: self.t,
+                    source,
+                })?;
         let mask = resize_mask(
             &s.mask,
             self.camera.0 as usize,
@@ -303,11 +311,7 @@ impl Pipeline {
         Ok((s.ids, mask))
     }
 
-    fn step_cached(
-        &mut self,
-        frame: &[f32],
-        instances: &FrameInstances,
-    ) -> anyhow::Result<ControlOutput> {
+    fn step_cached(&mut self, frame: &[f32], instances: &FrameInstances) -> Result<ControlOutput> {
         let steps = self.past + 1;
         if self.gaze_tokens.is_empty() {
             let e = self.gaze_token(None);
@@ -445,7 +449,7 @@ impl Pipeline {
         &mut self,
         frame: &[f32],
         instances: &FrameInstances,
-    ) -> anyhow::Result<ControlOutput> {
+    ) -> Result<ControlOutput> {
         let steps = self.past + 1;
         let [h, w] = self.input;
         if self.past_gaze.is_empty() {
@@ -496,7 +500,7 @@ impl Pipeline {
                     })
                     .gaze,
             );
-            anyhow::Ok([v[0], v[1]])
+            Ok::<_, TrainError>([v[0], v[1]])
         });
         let gaze = gaze.transpose()?;
         let (salient, mask) = self.saliency(instances, gaze)?;

@@ -20,6 +20,7 @@
 use crate::batch::{build, same_moment, Sources, Window};
 use crate::config::{ModelKind, PlannerMasks};
 use crate::dataset::{load, match_saliency, Data};
+use crate::error::{Result, TrainError};
 use crate::metrics::{ade, cos_sim, fde, frechet_from_origin, gaze_mae, paper, SaliencyF1, P2};
 use crate::rundir::{inference_device, load_module, windows, RunDir};
 use crate::tasks::{gaze_input, moment_of, planner_input, saliency_of};
@@ -43,7 +44,7 @@ pub enum EvalMode {
 
 impl std::str::FromStr for EvalMode {
     type Err = gazenav_data::UnknownName;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
+    fn from_str(s: &str) -> std::result::Result<Self, Self::Err> {
         match s {
             "teacher_forced" | "teacher-forced" => Ok(EvalMode::TeacherForced),
             "deployment" => Ok(EvalMode::Deployment),
@@ -97,7 +98,7 @@ impl MaskSource {
 
 impl std::str::FromStr for MaskSource {
     type Err = gazenav_data::UnknownName;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
+    fn from_str(s: &str) -> std::result::Result<Self, Self::Err> {
         match s {
             "predicted" => Ok(MaskSource::Predicted),
             "recorded" => Ok(MaskSource::Recorded),
@@ -191,7 +192,7 @@ fn to_p2(t: Tensor<3>) -> Vec<Vec<P2>> {
 /// Evaluates the run in `run` on the held-out recordings of `data` in `mode`, the planner on
 /// masks from predicted gaze (gazenav's deployment protocol) — or, for a control run, on the
 /// masks it was trained on.
-pub fn evaluate(run: &Path, data: &Path, mode: EvalMode) -> anyhow::Result<EvalResult> {
+pub fn evaluate(run: &Path, data: &Path, mode: EvalMode) -> Result<EvalResult> {
     let masks = match RunDir::open(run)?.config.planner_masks {
         PlannerMasks::Recorded => MaskSource::Predicted,
         m => MaskSource::of_training(m),
@@ -205,7 +206,7 @@ pub fn evaluate_with(
     data: &Path,
     mode: EvalMode,
     mask_source: MaskSource,
-) -> anyhow::Result<EvalResult> {
+) -> Result<EvalResult> {
     let run = RunDir::open(run)?;
     let cfg = &run.config;
     let p = cfg.model_preset()?;
@@ -213,22 +214,31 @@ pub fn evaluate_with(
     let d = load(data, &cfg.load_config(&p), Some(&test))?;
     let dev = inference_device(cfg)?;
     let wins = windows(&d, &test);
-    anyhow::ensure!(!wins.is_empty(), "no test samples in {}", data.display());
+    if wins.is_empty() {
+        return Err(TrainError::Empty {
+            what: "test samples",
+            path: data.to_path_buf(),
+        });
+    }
     let mut gaze = GazeScores::default();
+    let no_gaze = |_: usize, _: usize| None;
+    let no_masks = Sources::gaze_only(&no_gaze);
     let (preds, masks_name) = match cfg.model {
         ModelKind::VintPooled => {
             let m = load_module(&run, "vint", Vint::new(&p, &dev))?.valid();
             (
-                plan_all(&d, &wins, &p, &dev, |b| m.forward(&b.frames))?,
+                plan(&d, &wins, &p, &dev, (&no_masks, false), |b| {
+                    m.forward(&b.frames)
+                }),
                 "none",
             )
         }
         ModelKind::Vint => {
             let m = load_module(&run, "vint", MotionPlanner::without_masks(&p, &dev))?.valid();
             (
-                plan_all(&d, &wins, &p, &dev, |b| {
+                plan(&d, &wins, &p, &dev, (&no_masks, false), |b| {
                     m.forward(&planner_input(b)).waypoints
-                })?,
+                }),
                 "none",
             )
         }
@@ -269,9 +279,9 @@ pub fn evaluate_with(
                 moment: &moment,
             };
             (
-                plan_with(&d, &wins, &p, &dev, &src, |b| {
+                plan(&d, &wins, &p, &dev, (&src, true), |b| {
                     m.forward(&planner_input(b)).waypoints
-                })?,
+                }),
                 mask_source.name(),
             )
         }
@@ -381,45 +391,25 @@ impl GazeScores {
     }
 }
 
-/// Waypoints of every window of a model that reads no masks, in batches.
-fn plan_all(
+/// Waypoints of every window, in batches of [`EVAL_BATCH`]; with `masks`, the batches carry the
+/// planner's masks from `src` (a model without a mask stream gets none: ViNT).
+fn plan(
     d: &Data,
     wins: &[Window],
     p: &ModelPreset,
     dev: &Device,
+    (src, masks): (&Sources<'_, '_>, bool),
     f: impl Fn(&crate::batch::Batch) -> Tensor<3>,
-) -> anyhow::Result<Vec<Vec<P2>>> {
-    let no_gaze = |_: usize, _: usize| None;
-    let src = Sources::gaze_only(&no_gaze);
+) -> Vec<Vec<P2>> {
     let needs = crate::batch::Needs {
-        masks: false,
-        heatmaps: false,
-    };
-    let mut out = vec![];
-    for c in wins.chunks(EVAL_BATCH) {
-        out.extend(to_p2(f(&build(d, c, needs, &src, p.future, dev))));
-    }
-    Ok(out)
-}
-
-/// Waypoints of every window of the planner with its masks from `src`, in batches.
-fn plan_with(
-    d: &Data,
-    wins: &[Window],
-    p: &ModelPreset,
-    dev: &Device,
-    src: &Sources<'_, '_>,
-    f: impl Fn(&crate::batch::Batch) -> Tensor<3>,
-) -> anyhow::Result<Vec<Vec<P2>>> {
-    let needs = crate::batch::Needs {
-        masks: true,
+        masks,
         heatmaps: false,
     };
     let mut out = vec![];
     for c in wins.chunks(EVAL_BATCH) {
         out.extend(to_p2(f(&build(d, c, needs, src, p.future, dev))));
     }
-    Ok(out)
+    out
 }
 
 /// ĝ per recording and step (None where the predictor cannot run).
@@ -523,7 +513,7 @@ pub struct MeanFutureReference {
 
 /// [`MeanFutureReference`] of the run in `run` on `data` (samples are cut exactly as for
 /// training; no frame is decoded).
-pub fn mean_future_reference(run: &Path, data: &Path) -> anyhow::Result<MeanFutureReference> {
+pub fn mean_future_reference(run: &Path, data: &Path) -> Result<MeanFutureReference> {
     use gazenav_data::samples::{cut_samples, SampleConfig};
     use gazenav_data::sync::{synchronise, SyncConfig};
     let run = RunDir::open(run)?;
@@ -547,11 +537,12 @@ pub fn mean_future_reference(run: &Path, data: &Path) -> anyhow::Result<MeanFutu
             &sc,
         ));
     }
-    anyhow::ensure!(
-        !train.is_empty() && !test.is_empty(),
-        "no training or no test samples in {}",
-        data.display()
-    );
+    if train.is_empty() || test.is_empty() {
+        return Err(TrainError::Empty {
+            what: "training or test samples",
+            path: data.to_path_buf(),
+        });
+    }
     let mut mean = vec![[0.0; 2]; p.future];
     for s in &train {
         for (m, f) in mean.iter_mut().zip(&s.future) {
@@ -613,13 +604,13 @@ pub struct GazeReferences {
 }
 
 /// [`GazeReferences`] of the run in `run` on `data`'s held-out recordings.
-pub fn gaze_references(run: &Path, data: &Path) -> anyhow::Result<GazeReferences> {
+pub fn gaze_references(run: &Path, data: &Path) -> Result<GazeReferences> {
     let run = RunDir::open(run)?;
     let cfg = &run.config;
     let p = cfg.model_preset()?;
     let d = load(data, &cfg.load_config(&p), Some(&run.split()?.test))?;
     let spacing = d.config.samples.context_spacing;
-    let score = |guess: &dyn Fn(&crate::dataset::RecData, usize) -> Option<[f64; 2]>| -> anyhow::Result<GazeReference> {
+    let score = |guess: &dyn Fn(&crate::dataset::RecData, usize) -> Option<[f64; 2]>| -> Result<GazeReference> {
         let mut sc = GazeScores::default();
         for rec in &d.recs {
             let steps: BTreeSet<usize> = rec.gaze_windows(d.past, spacing).into_iter().collect();

@@ -21,6 +21,7 @@ pub mod batch;
 pub mod config;
 pub mod dataset;
 pub mod deploy;
+pub mod error;
 pub mod eval;
 pub mod experiment;
 pub mod metrics;
@@ -32,6 +33,7 @@ pub mod tasks;
 pub mod trainer;
 
 pub use config::{ModelKind, PlannerMasks, TrainConfig};
+pub use error::TrainError;
 pub use eval::{
     evaluate, gaze_references, mean_future_reference, EvalMode, EvalResult, GazeReferences,
     MeanFutureReference,

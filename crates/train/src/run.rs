@@ -30,10 +30,10 @@
 
 use crate::config::{ModelKind, Split, TrainConfig};
 use crate::dataset::load;
+use crate::error::{Result, TrainError};
 use crate::rundir::{device_of, read_log, windows, RunDir};
 use crate::tasks::{GazeTask, PlannerTask, VintTask};
 use crate::trainer::fit;
-use anyhow::Context;
 use burn::module::Module;
 use burn::tensor::Device;
 use gazenav_data::samples::split_by_recording_stratified;
@@ -51,29 +51,25 @@ fn init<M>(dev: &Device, seed: u64, phase: usize, f: impl FnOnce(&Device) -> M) 
 }
 
 /// Trains a run as configured (resuming when `resume`); returns the run folder.
-pub fn train(
-    cfg: &TrainConfig,
-    resume: bool,
-    progress: &mut dyn Progress,
-) -> anyhow::Result<RunDir> {
+pub fn train(cfg: &TrainConfig, resume: bool, progress: &mut dyn Progress) -> Result<RunDir> {
     let p = cfg.model_preset()?;
     let out = &cfg.out;
     let cfg_path = out.join("config.json");
     if resume && cfg_path.exists() {
         let saved = RunDir::open(out)?.config;
-        anyhow::ensure!(
-            cfg.same_training(&saved),
-            "--resume with different settings than the saved run in {}",
-            out.display()
-        );
+        if !cfg.same_training(&saved) {
+            return Err(TrainError::Invalid(format!(
+                "--resume with different settings than the saved run in {}",
+                out.display()
+            )));
+        }
     } else {
         let _ = std::fs::remove_dir_all(out.join("ckpt"));
         let _ = std::fs::remove_dir_all(out.join("model"));
         let _ = std::fs::remove_file(out.join("log.json"));
     }
-    std::fs::create_dir_all(out.join("model"))
-        .with_context(|| format!("creating {}", out.display()))?;
-    write_atomic(&cfg_path, &serde_json::to_vec_pretty(cfg)?)?;
+    std::fs::create_dir_all(out.join("model")).map_err(|e| TrainError::file(out, e))?;
+    write_atomic(&cfg_path, &json(cfg))?;
     // Split by recording within each scenario, so the held-out set has every scenario.
     let recs: Vec<(String, String)> = gazenav_data::open_dataset(&cfg.data)?
         .iter()
@@ -82,10 +78,10 @@ pub fn train(
     let (tr, te) = split_by_recording_stratified(&recs, cfg.test_fraction, cfg.seed);
     write_atomic(
         &out.join("split.json"),
-        &serde_json::to_vec_pretty(&Split {
+        &json(&Split {
             train: tr.clone(),
             test: te,
-        })?,
+        }),
     )?;
     log::info!(
         "loading {} training recordings from {}",
@@ -94,11 +90,12 @@ pub fn train(
     );
     let data = load(&cfg.data, &cfg.load_config(&p), Some(&tr))?;
     let train_w = windows(&data, &tr);
-    anyhow::ensure!(
-        !train_w.is_empty(),
-        "no training samples in {}",
-        cfg.data.display()
-    );
+    if train_w.is_empty() {
+        return Err(TrainError::Empty {
+            what: "training samples",
+            path: cfg.data.clone(),
+        });
+    }
     let dev = device_of(&cfg.device)?.autodiff();
     let run = RunDir {
         path: out.clone(),
@@ -238,13 +235,15 @@ pub fn train(
 }
 
 /// Adds a phase's epoch logs to `log.json` (replacing entries of the same phase and epoch).
-fn append_log(out: &Path, log: &[EpochLog]) -> anyhow::Result<()> {
+fn append_log(out: &Path, log: &[EpochLog]) -> Result<()> {
     let mut all = read_log(out);
     all.retain(|l| !log.iter().any(|n| n.phase == l.phase && n.epoch == l.epoch));
     all.extend(log.iter().cloned());
     all.sort_by_key(|l| (l.phase, l.epoch));
-    Ok(write_atomic(
-        &out.join("log.json"),
-        &serde_json::to_vec_pretty(&all)?,
-    )?)
+    Ok(write_atomic(&out.join("log.json"), &json(&all))?)
+}
+
+/// Pretty JSON of a value that always serialises (plain data, string keys).
+fn json<T: serde::Serialize>(v: &T) -> Vec<u8> {
+    serde_json::to_vec_pretty(v).expect("plain data serialises")
 }

@@ -4,7 +4,7 @@
 use crate::batch::Window;
 use crate::config::{Split, TrainConfig};
 use crate::dataset::Data;
-use anyhow::Context;
+use crate::error::{Result, TrainError};
 use burn::module::Module;
 use burn::tensor::Device;
 use gazenav_engine::EpochLog;
@@ -22,11 +22,8 @@ pub struct RunDir {
 
 impl RunDir {
     /// Opens a run folder.
-    pub fn open(path: &Path) -> anyhow::Result<Self> {
-        let p = path.join("config.json");
-        let config = serde_json::from_slice(
-            &std::fs::read(&p).with_context(|| format!("reading {}", p.display()))?,
-        )?;
+    pub fn open(path: &Path) -> Result<Self> {
+        let config = read_json(&path.join("config.json"))?;
         Ok(RunDir {
             path: path.to_path_buf(),
             config,
@@ -34,11 +31,8 @@ impl RunDir {
     }
 
     /// The split.
-    pub fn split(&self) -> anyhow::Result<Split> {
-        let p = self.path.join("split.json");
-        Ok(serde_json::from_slice(
-            &std::fs::read(&p).with_context(|| format!("reading {}", p.display()))?,
-        )?)
+    pub fn split(&self) -> Result<Split> {
+        read_json(&self.path.join("split.json"))
     }
 
     /// The per-epoch logs of every phase so far (`log.json`; empty when there is none yet).
@@ -53,14 +47,20 @@ impl RunDir {
 }
 
 /// The device named `name` (`flex`, `cuda[:N]`, `wgpu`).
-pub fn device_of(name: &str) -> anyhow::Result<Device> {
-    name.parse::<DeviceChoice>()
-        .and_then(gazenav_models::DeviceChoice::device)
-        .map_err(|e| anyhow::anyhow!(e))
+pub fn device_of(name: &str) -> Result<Device> {
+    Ok(name
+        .parse::<DeviceChoice>()
+        .and_then(gazenav_models::DeviceChoice::device)?)
+}
+
+/// A JSON file of the run folder.
+fn read_json<T: serde::de::DeserializeOwned>(p: &Path) -> Result<T> {
+    let bytes = std::fs::read(p).map_err(|e| TrainError::file(p, e))?;
+    serde_json::from_slice(&bytes).map_err(|e| TrainError::file(p, e))
 }
 
 /// Loads the run's device (plain, for inference).
-pub fn inference_device(cfg: &TrainConfig) -> anyhow::Result<Device> {
+pub fn inference_device(cfg: &TrainConfig) -> Result<Device> {
     device_of(&cfg.device)
 }
 
@@ -88,6 +88,6 @@ pub fn read_log(out: &Path) -> Vec<EpochLog> {
 }
 
 /// Loads a module of a run on `dev`.
-pub fn load_module<M: Module>(run: &RunDir, name: &str, m: M) -> anyhow::Result<M> {
+pub fn load_module<M: Module>(run: &RunDir, name: &str, m: M) -> Result<M> {
     Ok(gazenav_engine::load_model(m, &run.model_path(name))?)
 }
