@@ -8,7 +8,7 @@
 //! so a kill at any point leaves a complete latest checkpoint.
 
 use crate::error::EngineError;
-use crate::fit::FitState;
+use crate::state::FitState;
 use burn::module::Module;
 use burn::optim::ModuleOptimizer;
 use burn::store::{BurnpackStore, ModuleSnapshot};

@@ -28,6 +28,7 @@ pub mod error;
 pub mod fit;
 pub mod progress;
 pub mod schedule;
+pub mod state;
 
 #[cfg(test)]
 mod tests;

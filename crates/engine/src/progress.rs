@@ -1,7 +1,7 @@
 //! What a training shows while it runs: a [`Progress`] sink receives epoch starts, running
 //! losses and epoch logs; [`Bar`] draws them, [`Quiet`] drops them.
 
-use crate::fit::EpochLog;
+use crate::state::EpochLog;
 
 /// Progress of a training.
 pub trait Progress {
