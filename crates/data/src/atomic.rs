@@ -52,6 +52,36 @@ where
     Ok(())
 }
 
+/// Writes `path` atomically with `fill`, which receives the path of a fresh temporary file in the
+/// same folder — for writers that want a path rather than a stream (e.g. a weights store). The
+/// file is flushed to disk before the rename; on error it is removed.
+pub fn write_atomic_to_path<F, E>(path: &Path, fill: F) -> std::result::Result<(), E>
+where
+    F: FnOnce(&Path) -> std::result::Result<(), E>,
+    E: From<DataError>,
+{
+    let dir = parent_of(path);
+    let tmp = tempfile::Builder::new()
+        .prefix(&format!(
+            ".{}.",
+            path.file_name()
+                .map(|n| n.to_string_lossy())
+                .unwrap_or_default()
+        ))
+        .suffix(".tmp")
+        .tempfile_in(dir)
+        .map_err(|e| DataError::io(dir, e))?
+        .into_temp_path();
+    fill(&tmp)?;
+    std::fs::File::open(&tmp)
+        .and_then(|f| f.sync_all())
+        .map_err(|e| DataError::io(path, e))?;
+    tmp.persist(path)
+        .map_err(|e| DataError::io(path, e.error))?;
+    sync_dir(dir);
+    Ok(())
+}
+
 /// Fills a new folder and moves it to `dest` atomically: `fill` receives a fresh temporary folder
 /// beside `dest`; when it succeeds, an existing `dest` is replaced (it is first renamed aside and
 /// removed after the new one is in place, so `dest` is missing only between two renames). On error
@@ -129,6 +159,23 @@ mod tests {
         assert!(e.to_string().contains("a.json"), "{e}");
         assert!(e.to_string().contains("disk full"), "{e}");
         assert_eq!(std::fs::read(&p).unwrap(), b"old");
+        assert_eq!(std::fs::read_dir(d.path()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn path_writers_replace_whole_or_not_at_all() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("model.bpk");
+        write_atomic_to_path::<_, DataError>(&p, |t| {
+            std::fs::write(t, b"v1").map_err(|e| DataError::io(t, e))
+        })
+        .unwrap();
+        let r = write_atomic_to_path::<_, DataError>(&p, |t| {
+            std::fs::write(t, b"half").map_err(|e| DataError::io(t, e))?;
+            Err(DataError::io(t, std::io::Error::other("killed")))
+        });
+        assert!(r.is_err());
+        assert_eq!(std::fs::read(&p).unwrap(), b"v1");
         assert_eq!(std::fs::read_dir(d.path()).unwrap().count(), 1);
     }
 

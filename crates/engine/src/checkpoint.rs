@@ -53,24 +53,9 @@ pub fn save_model<M: Module>(m: &M, path: &Path) -> Result<(), EngineError> {
 }
 
 /// Saves weights atomically: under a unique temporary name in the same folder, flushed, then
-/// renamed over `path` (a reader never sees a partial file).
+/// renamed over `path` (a reader never sees a partial file; [`gazenav_data::write_atomic_to_path`]).
 pub fn save_model_atomic<M: Module>(m: &M, path: &Path) -> Result<(), EngineError> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let tmp = tempfile::Builder::new()
-        .prefix(".weights.")
-        .suffix(".bpk.tmp")
-        .tempfile_in(dir)
-        .map_err(|e| EngineError::file(dir, e))?
-        .into_temp_path();
-    save_model(m, &tmp)?;
-    std::fs::File::open(&tmp)
-        .and_then(|f| f.sync_all())
-        .map_err(|e| EngineError::file(path, e))?;
-    tmp.persist(path)
-        .map_err(|e| EngineError::file(path, e.error))
+    gazenav_data::write_atomic_to_path(path, |tmp| save_model(m, tmp))
 }
 
 /// Loads weights from `path` into `m`; every tensor must match.
