@@ -22,22 +22,27 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     write_atomic_with(path, |w| w.write_all(bytes))
 }
 
+/// A temporary file beside `path` (same folder, so the final rename stays on one file system),
+/// named after it, removed when dropped.
+fn temp_beside(path: &Path) -> Result<tempfile::NamedTempFile> {
+    let dir = parent_of(path);
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy())
+        .unwrap_or_default();
+    tempfile::Builder::new()
+        .prefix(&format!(".{name}."))
+        .suffix(".tmp")
+        .tempfile_in(dir)
+        .map_err(|e| DataError::io(dir, e))
+}
+
 /// Writes `path` atomically with `fill`, which receives a buffered writer on the temporary file.
 pub fn write_atomic_with<F>(path: &Path, fill: F) -> Result<()>
 where
     F: FnOnce(&mut dyn Write) -> std::io::Result<()>,
 {
-    let dir = parent_of(path);
-    let tmp = tempfile::Builder::new()
-        .prefix(&format!(
-            ".{}.",
-            path.file_name()
-                .map(|n| n.to_string_lossy())
-                .unwrap_or_default()
-        ))
-        .suffix(".tmp")
-        .tempfile_in(dir)
-        .map_err(|e| DataError::io(dir, e))?;
+    let tmp = temp_beside(path)?;
     let res = (|| {
         let mut w = std::io::BufWriter::new(tmp.as_file());
         fill(&mut w)?;
@@ -48,7 +53,7 @@ where
     res.map_err(|e| DataError::io(path, e))?;
     tmp.persist(path)
         .map_err(|e| DataError::io(path, e.error))?;
-    sync_dir(dir);
+    sync_dir(parent_of(path));
     Ok(())
 }
 
@@ -60,25 +65,14 @@ where
     F: FnOnce(&Path) -> std::result::Result<(), E>,
     E: From<DataError>,
 {
-    let dir = parent_of(path);
-    let tmp = tempfile::Builder::new()
-        .prefix(&format!(
-            ".{}.",
-            path.file_name()
-                .map(|n| n.to_string_lossy())
-                .unwrap_or_default()
-        ))
-        .suffix(".tmp")
-        .tempfile_in(dir)
-        .map_err(|e| DataError::io(dir, e))?
-        .into_temp_path();
+    let tmp = temp_beside(path)?.into_temp_path();
     fill(&tmp)?;
     std::fs::File::open(&tmp)
         .and_then(|f| f.sync_all())
         .map_err(|e| DataError::io(path, e))?;
     tmp.persist(path)
         .map_err(|e| DataError::io(path, e.error))?;
-    sync_dir(dir);
+    sync_dir(parent_of(path));
     Ok(())
 }
 
