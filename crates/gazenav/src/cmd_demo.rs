@@ -186,7 +186,7 @@ fn train_and_compare(a: &DemoArgs, dataset: &Path) -> anyhow::Result<String> {
         // Same planner compute for both: ViNT `epochs`; Gaze2Nav two planner phases of half,
         // which together follow ViNT's schedule and batches (a paired comparison).
         cfg.epochs = match model {
-            ModelKind::Vint | ModelKind::VintPooled => a.epochs,
+            ModelKind::Vint | ModelKind::VintPooled | ModelKind::Gnm => a.epochs,
             ModelKind::Gaze2nav => a.epochs.div_ceil(2),
         };
         let resume =

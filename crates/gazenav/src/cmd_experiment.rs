@@ -14,8 +14,7 @@ use clap::Args;
 use gazenav_data::write_atomic;
 use gazenav_train::eval::evaluate_with;
 use gazenav_train::experiment::{
-    markdown, protocol, row_spec, summarise, summarise_references, Cell, RowSpec, SeedReferences,
-    ROW_NAMES,
+    markdown, row_spec, summarise, summarise_references, Cell, RowSpec, SeedReferences, ROW_NAMES,
 };
 use gazenav_train::{ModelKind, RunDir, TrainConfig};
 use std::path::{Path, PathBuf};
@@ -37,7 +36,8 @@ pub struct ExperimentArgs {
     /// statistics and removes their coupling to the walker's latent intent (docs/sim.md).
     #[arg(long, value_enum, default_value_t = crate::cmd_simulate::GazeWorldChoice::Default)]
     pub gaze_world: crate::cmd_simulate::GazeWorldChoice,
-    /// Rows (comma-separated): vint, gaze2nav, gaze2nav_shuffled, wo_gaze, vint_pooled.
+    /// Rows (comma-separated): gnm, gnm_cgl, gnm_foveated, vint, vint_cgl, vint_foveated,
+    /// gaze2nav, wo_gaze, wo_semantic, wo_gazereg, wo_motionreg, gaze2nav_shuffled, vint_pooled.
     #[arg(
         long,
         value_delimiter = ',',
@@ -83,20 +83,20 @@ impl Job {
     }
 
     fn cells_done(&self, out: &Path) -> bool {
-        self.row.evals.iter().all(|&(mode, masks)| {
-            self.cell_path(out, protocol(self.row.model, mode, masks))
-                .exists()
-        })
+        self.row
+            .evals
+            .iter()
+            .all(|&(mode, masks)| self.cell_path(out, self.row.protocol(mode, masks)).exists())
     }
 
     /// The run's final weights exist and were trained with this configuration.
     fn trained(&self) -> bool {
-        let last = match self.cfg.model {
-            ModelKind::Gaze2nav => "planner",
-            ModelKind::Vint | ModelKind::VintPooled => "vint",
-        };
-        RunDir::open(&self.cfg.out)
-            .is_ok_and(|r| self.cfg.same_training(&r.config) && r.model_path(last).exists())
+        let last = self.cfg.model.final_weights();
+        RunDir::open(&self.cfg.out).is_ok_and(|r| {
+            self.cfg.same_training(&r.config)
+                && r.model_path(last).exists()
+                && (!self.cfg.has_gaze_predictor() || r.model_path("gaze").exists())
+        })
     }
 }
 
@@ -145,15 +145,11 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<()> {
             cfg.lr = gazenav_train::config::preset_lr(&cfg.preset);
             cfg.seed = seed;
             cfg.max_batches = a.max_batches;
-            cfg.planner_masks = row.planner_masks;
             cfg.waypoint_spacing = a.waypoint_spacing;
             cfg.context_masks = a.context_masks.value();
             // Same planner compute for every row (as the demo): ViNT `epochs`; Gaze2Nav two
             // planner halves of `epochs / 2` on ViNT's batches, and its predictor as many.
-            cfg.epochs = match row.model {
-                ModelKind::Gaze2nav => a.epochs.div_ceil(2),
-                _ => a.epochs,
-            };
+            row.apply(&mut cfg, a.epochs);
             jobs.push(Job {
                 row: row.clone(),
                 seed,
@@ -229,7 +225,7 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<()> {
             for &(mode, masks) in &row.evals {
                 let p = a.out.join("cells").join(format!(
                     "{name}_seed{seed}_{}.json",
-                    protocol(row.model, mode, masks)
+                    row.protocol(mode, masks)
                 ));
                 cells.push(read_json::<Cell>(&p)?);
             }
@@ -298,7 +294,7 @@ fn evaluate_job(job: &Job, data: &Path, out: &Path) -> anyhow::Result<()> {
     let run = RunDir::open(&job.cfg.out)?;
     let train_s: f64 = run.log().iter().map(|e| e.secs).sum();
     for &(mode, masks) in &job.row.evals {
-        let proto = protocol(job.row.model, mode, masks);
+        let proto = job.row.protocol(mode, masks);
         let path = job.cell_path(out, proto);
         if path.exists() {
             continue;

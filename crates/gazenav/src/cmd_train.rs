@@ -12,10 +12,10 @@ use clap::{Args, ValueEnum};
 use gazenav_engine::Bar;
 use gazenav_train::eval::{evaluate_with, MaskSource};
 use gazenav_train::PlannerMasks;
-use gazenav_train::{EvalMode, ModelKind, TrainConfig};
+use gazenav_train::{EvalMode, TrainConfig};
 use std::path::PathBuf;
 
-/// Model to train.
+/// Model to train: a model kind of the paper's tables (`gazenav_train::experiment::row_spec`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum ModelArg {
     /// Gaze Predictor + Semantic Saliency Matching + Motion Planner.
@@ -23,7 +23,54 @@ pub enum ModelArg {
     /// ViNT baseline in the planner's token layout (the planner without its mask stream).
     Vint,
     /// ViNT with one pooled token per frame (visualnav-transformer's layout).
+    #[value(name = "vint_pooled", alias = "vint-pooled")]
     VintPooled,
+    /// ViNT trained with coverage-based gaze loss (Saran et al. 2021).
+    #[value(name = "vint_cgl")]
+    VintCgl,
+    /// ViNT on foveated frames (recorded gaze in training; its own Gaze Predictor in deployment).
+    #[value(name = "vint_foveated")]
+    VintFoveated,
+    /// GNM: MobileNetV2 over the stacked context frames.
+    Gnm,
+    /// GNM with coverage-based gaze loss on a 1×1-conv attention head.
+    #[value(name = "gnm_cgl")]
+    GnmCgl,
+    /// GNM on foveated frames.
+    #[value(name = "gnm_foveated")]
+    GnmFoveated,
+    /// Ablation "w/o Gaze": the planner sees every tracked pedestrian's mask.
+    #[value(name = "wo_gaze")]
+    WoGaze,
+    /// Ablation "w/o Semantic": the planner's second stream is the gaze heatmap.
+    #[value(name = "wo_semantic")]
+    WoSemantic,
+    /// Ablation "w/o GazeReg": β = 0.
+    #[value(name = "wo_gazereg")]
+    WoGazereg,
+    /// Ablation "w/o MotionReg": α = 0.
+    #[value(name = "wo_motionreg")]
+    WoMotionreg,
+}
+
+impl ModelArg {
+    /// The row name (`gazenav_train::experiment::ROW_NAMES`).
+    fn row(self) -> &'static str {
+        match self {
+            ModelArg::Gaze2nav => "gaze2nav",
+            ModelArg::Vint => "vint",
+            ModelArg::VintPooled => "vint_pooled",
+            ModelArg::VintCgl => "vint_cgl",
+            ModelArg::VintFoveated => "vint_foveated",
+            ModelArg::Gnm => "gnm",
+            ModelArg::GnmCgl => "gnm_cgl",
+            ModelArg::GnmFoveated => "gnm_foveated",
+            ModelArg::WoGaze => "wo_gaze",
+            ModelArg::WoSemantic => "wo_semantic",
+            ModelArg::WoGazereg => "wo_gazereg",
+            ModelArg::WoMotionreg => "wo_motionreg",
+        }
+    }
 }
 
 /// Masks the Gaze2Nav planner trains on.
@@ -110,6 +157,12 @@ pub struct TrainArgs {
     /// Masks the Gaze2Nav planner trains on.
     #[arg(long, value_enum, default_value_t = PlannerMasksArg::Recorded)]
     pub planner_masks: PlannerMasksArg,
+    /// CGL's weight w in (1−w)·MSE + w·KL(G ‖ A) (the `*_cgl` models).
+    #[arg(long, default_value_t = gazenav_train::config::DEFAULT_CGL_WEIGHT)]
+    pub cgl_weight: f64,
+    /// Foveated models: σ of the sharp region around the gaze point, degrees.
+    #[arg(long, default_value_t = gazenav_train::preprocess::FOVEA_SIGMA_DEG)]
+    pub fovea_sigma_deg: f64,
     /// 5 Hz steps between the k waypoints (3: the paper's t + 0.6 s, t + 1.2 s; 1: 0.4 s; 5: 2 s).
     #[arg(long, default_value_t = gazenav_data::samples::PAPER_WAYPOINT_SPACING)]
     pub waypoint_spacing: usize,
@@ -168,14 +221,11 @@ pub fn train_config(a: &TrainArgs) -> anyhow::Result<TrainConfig> {
         return serde_json::from_slice(&bytes)
             .with_context(|| format!("{}: not a training configuration", path.display()));
     }
-    let model = match a.model.expect("clap requires --model") {
-        ModelArg::Gaze2nav => ModelKind::Gaze2nav,
-        ModelArg::Vint => ModelKind::Vint,
-        ModelArg::VintPooled => ModelKind::VintPooled,
-    };
+    let row = gazenav_train::experiment::row_spec(a.model.expect("clap requires --model").row())
+        .expect("every --model is a row");
     let a = a.clone();
     let mut cfg = TrainConfig::new(
-        model,
+        row.model,
         a.data.expect("clap requires --data"),
         a.out.expect("clap requires --out"),
     );
@@ -189,11 +239,18 @@ pub fn train_config(a: &TrainArgs) -> anyhow::Result<TrainConfig> {
     cfg.lr =
         a.lr.unwrap_or_else(|| gazenav_train::config::preset_lr(&cfg.preset));
     cfg.device = a.device;
-    cfg.planner_masks = match a.planner_masks {
-        PlannerMasksArg::Recorded => PlannerMasks::Recorded,
-        PlannerMasksArg::Shuffled => PlannerMasks::Shuffled,
-        PlannerMasksArg::AllPedestrians => PlannerMasks::AllPedestrians,
-    };
+    cfg.cgl_weight = a.cgl_weight;
+    cfg.fovea_sigma_deg = a.fovea_sigma_deg;
+    // The row's own settings (a row that fixes α or β wins over the options), with this
+    // command's epochs per phase.
+    row.apply(&mut cfg, a.epochs);
+    cfg.epochs = a.epochs;
+    cfg.gaze_epochs = None;
+    match a.planner_masks {
+        PlannerMasksArg::Recorded => {}
+        PlannerMasksArg::Shuffled => cfg.planner_masks = PlannerMasks::Shuffled,
+        PlannerMasksArg::AllPedestrians => cfg.planner_masks = PlannerMasks::AllPedestrians,
+    }
     anyhow::ensure!(
         a.waypoint_spacing >= 1 && a.context_spacing >= 1,
         "--waypoint-spacing and --context-spacing must be at least 1"
@@ -220,7 +277,7 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
     };
     let masks = match a.masks {
         None => match gazenav_train::RunDir::open(&a.run)?.config.planner_masks {
-            PlannerMasks::Recorded => MaskSource::Predicted,
+            PlannerMasks::Recorded | PlannerMasks::GazeHeatmap => MaskSource::Predicted,
             m => MaskSource::of_training(m),
         },
         Some(MasksArg::Predicted) => MaskSource::Predicted,

@@ -9,7 +9,8 @@
 //! - [`preset`]: the `tiny` and `paper` shapes; [`tokens`]: the shared per-frame tokeniser,
 //!   gaze-heatmap CNN, sinusoidal positions and MLP head;
 //! - [`gaze_predictor`], [`planner`], [`vint`]: the Gaze Predictor, the Motion Planner and the
-//!   ViNT baseline; [`losses`]: the paper's two losses.
+//!   ViNT baseline; [`losses`]: the paper's two losses and coverage-based gaze loss;
+//! - [`mobilenet`], [`gnm`]: MobileNetV2 as torchvision's, and the GNM baseline on it.
 
 #![warn(missing_docs)]
 
@@ -17,7 +18,9 @@ pub mod attention;
 pub mod device;
 pub mod efficientnet;
 pub mod gaze_predictor;
+pub mod gnm;
 pub mod losses;
+pub mod mobilenet;
 pub mod planner;
 pub mod preset;
 pub mod tokens;
@@ -30,6 +33,8 @@ pub use efficientnet::{
     patch_tokens, trainable_params, EfficientNet, EfficientNetConfig, EfficientNetFeatures,
 };
 pub use gaze_predictor::{GazeInput, GazeOutput, GazePredictor};
+pub use gnm::{Gnm, GnmOutput};
+pub use mobilenet::{MobileNetV2, MobileNetV2Config};
 pub use planner::{MaskTokens, MotionPlanner, PlannerInput, PlannerOutput};
 pub use preset::ModelPreset;
 pub use tokens::FrameBatch;

@@ -1,7 +1,8 @@
 //! The paper's two losses (Yu, Lyu et al., AAAI-26, "Gaze Predictor" and "Motion Planner").
 //!
 //! - Gaze Predictor: `L = (1−α)·‖ĝ_t − g_t‖₂ + α·KL(A_act ‖ A_gaze)`;
-//! - Motion Planner: `L = (1−β)·MSE(l̂, l) + β·KL(A_gaze ‖ A_act)`.
+//! - Motion Planner: `L = (1−β)·MSE(l̂, l) + β·KL(A_gaze ‖ A_act)`;
+//! - and the CGL baseline's target ([`pooled_gaze_target`]).
 //!
 //! The first KL argument is the target, taken from the other (frozen) module and detached by the
 //! caller. When α (β) is 0 the KL term is not computed at all, so no partner is needed.
@@ -55,6 +56,23 @@ pub fn planner_loss(
 ) -> LossParts {
     let task = (pred - truth).powi_scalar(2).mean();
     combine(task, attn, beta)
+}
+
+/// CGL's target (Saran et al. 2021, coverage-based gaze loss): the recorded-gaze heatmap of
+/// the current frame `[B, 1, H, W]` **sum-pooled** to the model's attention grid `[h, w]` and
+/// normalised to sum 1 per row → `[B, h·w]`, row-major as the attention. A row whose map is all
+/// zero (no gaze: a blink) stays zero, and `KL(0 ‖ A) = 0`: it adds nothing to the loss.
+///
+/// CGL itself is `(1−w)·MSE + w·KL(G ‖ A)` — [`planner_loss`] with `(G, A)` as its pair and
+/// `w` as its weight. The direction `KL(G ‖ A)` is what makes it a *coverage* loss: attention
+/// missing where gaze is costs `G·ln(G/A)`, attention where there is no gaze costs nothing.
+/// The authors' code instead compares `softmax(pool(G))` (nearly uniform, since `G ≤ 1`) with
+/// `softmax` of attention column sums (docs/models.md).
+pub fn pooled_gaze_target(gaze_map: Tensor<4>, grid: [usize; 2]) -> Tensor<2> {
+    let b = gaze_map.dims()[0];
+    let g = crate::tokens::grid_pool(gaze_map, grid, false).reshape([b, grid[0] * grid[1]]);
+    let s = g.clone().sum_dim(1).clamp_min(1e-12);
+    g / s
 }
 
 /// `(1−w)·task + w·KL(target ‖ map)`.
@@ -131,5 +149,42 @@ mod tests {
             .try_to_vec::<f32>()
             .unwrap();
         assert!(gr.iter().all(|x| x.is_finite()), "{gr:?}");
+    }
+
+    /// CGL is zero when the attention equals the pooled gaze map, positive otherwise, and the
+    /// pooling sums each cell: a 4×4 map with mass in its top-left 2×2 block pools to [1, 0, 0, 0].
+    #[test]
+    fn cgl_is_zero_when_attention_equals_the_gaze_map() {
+        let dev = Device::flex();
+        let mut m = vec![0f32; 16];
+        m[0] = 0.5;
+        m[1] = 0.25;
+        m[4] = 0.25;
+        let map = Tensor::<4>::from_data(burn::tensor::TensorData::new(m, [1, 1, 4, 4]), &dev);
+        let g = pooled_gaze_target(map, [2, 2]);
+        let gv = g.clone().into_data().try_to_vec::<f32>().unwrap();
+        assert!((gv[0] - 1.0).abs() < 1e-6 && gv[1..].iter().all(|x| x.abs() < 1e-6));
+        let pred = Tensor::<3>::zeros([1, 2, 2], &dev);
+        let truth = Tensor::<3>::zeros([1, 2, 2], &dev);
+        let same = planner_loss(
+            pred.clone(),
+            truth.clone(),
+            Some((g.clone(), g.clone())),
+            0.5,
+        );
+        assert!(v(same.kl.unwrap()).abs() < 1e-6);
+        let other = Tensor::<2>::from_floats([[0.25, 0.25, 0.25, 0.25]], &dev);
+        let diff = planner_loss(pred, truth, Some((g, other)), 0.5);
+        // KL([1,0,0,0] ‖ uniform) = ln 4, weighted by 0.5.
+        assert!((v(diff.total) - 0.5 * 4f32.ln()).abs() < 1e-4);
+        // No gaze (an all-zero map) adds nothing.
+        let none = pooled_gaze_target(Tensor::<4>::zeros([1, 1, 4, 4], &dev), [2, 2]);
+        let l = planner_loss(
+            Tensor::<3>::zeros([1, 2, 2], &dev),
+            Tensor::<3>::zeros([1, 2, 2], &dev),
+            Some((none, Tensor::<2>::from_floats([[0.7, 0.1, 0.1, 0.1]], &dev))),
+            0.5,
+        );
+        assert!(v(l.kl.unwrap()).abs() < 1e-6);
     }
 }

@@ -2,6 +2,7 @@
 
 use crate::attention::EncoderConfig;
 use crate::efficientnet::EfficientNetConfig;
+use crate::mobilenet::MobileNetV2Config;
 
 /// Everything that fixes the shapes of the Gaze Predictor, the Motion Planner and ViNT.
 #[derive(Debug, Clone, PartialEq)]
@@ -22,11 +23,16 @@ pub struct ModelPreset {
     pub future: usize,
     /// Channels of the three stride-2 convolutions of the gaze-heatmap CNN.
     pub gaze_cnn: [usize; 3],
+    /// GNM's MobileNetV2 (its input channels are set from `past`; see [`crate::gnm`]).
+    pub gnm_encoder: MobileNetV2Config,
+    /// GNM's hidden MLP widths between the pooled features and the `2k` outputs.
+    pub gnm_mlp: Vec<usize>,
 }
 
 impl ModelPreset {
     /// `tiny`: [`EfficientNetConfig::small`] (patch tokens from its last stage, 64 channels,
-    /// 4×6 grid at 64×85), d = 64, 2 layers, 4 heads, feed-forward 128; input 64×85.
+    /// 4×6 grid at 64×85), d = 64, 2 layers, 4 heads, feed-forward 128; input 64×85; GNM on
+    /// [`MobileNetV2Config::small`] with MLP 128 → 128 → 64 → 32 → 2k.
     pub fn tiny() -> Self {
         ModelPreset {
             name: "tiny".into(),
@@ -43,12 +49,15 @@ impl ModelPreset {
             past: 5,
             future: 2,
             gaze_cnn: [8, 16, 16],
+            gnm_encoder: MobileNetV2Config::small(),
+            gnm_mlp: vec![128, 64, 32],
         }
     }
 
     /// `paper`: EfficientNet-B0 without classifier (patch tokens from stage index 4 =
     /// torchvision `features.5`, 112 channels, 4×6 at 64×85), ViNT's transformer (d = 512,
-    /// 4 layers, 4 heads, feed-forward 2048, dropout 0.1), ViNT's input 85×64 (W×H).
+    /// 4 layers, 4 heads, feed-forward 2048, dropout 0.1), ViNT's input 85×64 (W×H); GNM on
+    /// torchvision's MobileNetV2 features with the authors' MLP 1280 → 512 → 256 → 32 → 2k.
     pub fn paper() -> Self {
         ModelPreset {
             name: "paper".into(),
@@ -59,6 +68,8 @@ impl ModelPreset {
             past: 5,
             future: 2,
             gaze_cnn: [32, 64, 64],
+            gnm_encoder: MobileNetV2Config::v2().with_num_classes(None),
+            gnm_mlp: vec![512, 256, 32],
         }
     }
 
@@ -86,6 +97,11 @@ impl ModelPreset {
     pub fn patches(&self) -> usize {
         let [h, w] = self.grid();
         h * w
+    }
+
+    /// GNM's last feature-map grid `[h, w]` (its CGL attention's cells).
+    pub fn gnm_grid(&self) -> [usize; 2] {
+        self.gnm_encoder.grid(self.input[0], self.input[1])
     }
 
     /// Channels of the patch-token stage.

@@ -76,6 +76,7 @@ fn synthetic_batch(p: &ModelPreset, dev: &Device) -> Batch {
         ),
         gaze: Tensor::<2>::random([BATCH, 2], Distribution::Uniform(0.0, 1.0), dev),
         gaze_valid: Tensor::<1>::ones([BATCH], dev),
+        gaze_map: None,
         waypoints: Tensor::<3>::random([BATCH, p.future, 2], Distribution::Normal(0.0, 1.0), dev),
     }
 }
@@ -160,6 +161,8 @@ fn trainees(p: &ModelPreset) -> Vec<(&'static str, Box<dyn Stepper>)> {
             partner: None,
             future: p.future,
             masks: None,
+            cgl: 0.0,
+            grid: p.grid(),
         },
         MotionPlanner::without_masks(p, &dev),
         batch.clone(),
@@ -170,6 +173,8 @@ fn trainees(p: &ModelPreset) -> Vec<(&'static str, Box<dyn Stepper>)> {
             partner: Some(GazePredictor::new(p, &dev).freeze()),
             future: p.future,
             masks: Some(PlannerMasks::Recorded),
+            cgl: 0.0,
+            grid: p.grid(),
         },
         MotionPlanner::new(p, &dev),
         batch.clone(),

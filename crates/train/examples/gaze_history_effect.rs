@@ -44,6 +44,7 @@ fn main() -> anyhow::Result<()> {
             Needs {
                 masks: false,
                 heatmaps: true,
+                gaze_map: false,
             },
             &Sources::gaze_only(src),
             0,

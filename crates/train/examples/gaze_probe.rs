@@ -232,6 +232,7 @@ fn predict(
                 Needs {
                     masks: false,
                     heatmaps: true,
+                    gaze_map: false,
                 },
                 &Sources::gaze_only(history),
                 0,

@@ -27,6 +27,8 @@ fn main() -> anyhow::Result<()> {
             partner: None,
             future: p.future,
             masks: Some(PlannerMasks::Recorded),
+            cgl: 0.0,
+            grid: p.grid(),
         };
         // Batches as the trainer makes them: 8 runs of 8 consecutive samples.
         let mut batches = vec![];

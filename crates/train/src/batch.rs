@@ -96,6 +96,8 @@ pub struct Needs {
     pub masks: bool,
     /// Gaze-history heatmaps and pedestrian masks (gaze predictor).
     pub heatmaps: bool,
+    /// The current step's recorded-gaze heatmap (CGL's target).
+    pub gaze_map: bool,
 }
 
 /// One batch on the device.
@@ -113,6 +115,9 @@ pub struct Batch {
     pub gaze: Tensor<2>,
     /// 1 where g_t exists `[B]`.
     pub gaze_valid: Tensor<1>,
+    /// The current step's recorded-gaze heatmap `[B, 1, H, W]` (zeros where gaze is missing),
+    /// when [`Needs::gaze_map`].
+    pub gaze_map: Option<Tensor<4>>,
     /// Future waypoints `[B, k, 2]` (zeros for windows without).
     pub waypoints: Tensor<3>,
 }
@@ -192,6 +197,14 @@ pub fn build(
             .collect();
         Tensor::<4>::from_data(TensorData::new(v, [b, 1, h, w]), device)
     });
+    let gaze_map = needs.gaze_map.then(|| {
+        let sigma = data.sigma();
+        let v: Vec<f32> = windows
+            .iter()
+            .flat_map(|win| heatmap(data.recs[win.rec].gaze_norm(win.step), data.input, sigma))
+            .collect();
+        Tensor::<4>::from_data(TensorData::new(v, [b, 1, h, w]), device)
+    });
     let (mut g, mut valid, mut wp) = (vec![], vec![], vec![]);
     for win in windows {
         match data.recs[win.rec].gaze_norm(win.step) {
@@ -216,6 +229,7 @@ pub fn build(
         people,
         gaze: Tensor::<2>::from_data(TensorData::new(g, [b, 2]), device),
         gaze_valid: Tensor::<1>::from_data(TensorData::new(valid, [b]), device),
+        gaze_map,
         waypoints: Tensor::<3>::from_data(TensorData::new(wp, [b, future, 2]), device),
     }
 }

@@ -23,6 +23,9 @@ pub enum ModelKind {
     /// ViNT with one pooled token per frame (visualnav-transformer's `vint.py`; gazenav's ViNT
     /// before the shared layout).
     VintPooled,
+    /// The GNM baseline: MobileNetV2 over the context frames stacked along channels
+    /// ([`gazenav_models::Gnm`]).
+    Gnm,
 }
 
 impl ModelKind {
@@ -32,6 +35,62 @@ impl ModelKind {
             ModelKind::Gaze2nav => "gaze2nav",
             ModelKind::Vint => "vint",
             ModelKind::VintPooled => "vint_pooled",
+            ModelKind::Gnm => "gnm",
+        }
+    }
+
+    /// The weights file a finished run of this model has last (`model/<name>.bpk`).
+    pub fn final_weights(self) -> &'static str {
+        match self {
+            ModelKind::Gaze2nav => "planner",
+            ModelKind::Vint | ModelKind::VintPooled => "vint",
+            ModelKind::Gnm => "gnm",
+        }
+    }
+}
+
+/// How a baseline (ViNT or GNM) uses recorded gaze (`--gaze-method`): the paper's two
+/// gaze-integration methods.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GazeMethod {
+    /// No gaze.
+    #[default]
+    None,
+    /// Coverage-based gaze loss (Saran et al. 2021): `(1−w)·MSE + w·KL(G ‖ A)`, `G` the recorded
+    /// gaze map of the current frame pooled to the model's attention grid, `A` its spatial
+    /// attention (see `docs/models.md`, "Gaze-integration baselines"). Training only: at test the
+    /// model sees no gaze.
+    Cgl,
+    /// Foveated input (after Zhang et al. 2020): every frame blurred away from its gaze point
+    /// ([`crate::preprocess::foveate`]); recorded gaze in training and in the paper protocol,
+    /// the run's own Gaze Predictor (trained with α = 0) in deployment.
+    Foveated,
+}
+
+impl GazeMethod {
+    /// Name as on the command line and in results.
+    pub fn name(self) -> &'static str {
+        match self {
+            GazeMethod::None => "none",
+            GazeMethod::Cgl => "cgl",
+            GazeMethod::Foveated => "foveated",
+        }
+    }
+}
+
+impl std::str::FromStr for GazeMethod {
+    type Err = gazenav_data::UnknownName;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "none" => Ok(GazeMethod::None),
+            "cgl" => Ok(GazeMethod::Cgl),
+            "foveated" => Ok(GazeMethod::Foveated),
+            _ => Err(gazenav_data::UnknownName::new(
+                "gaze method",
+                s,
+                "none, cgl, foveated",
+            )),
         }
     }
 }
@@ -52,6 +111,10 @@ pub enum PlannerMasks {
     /// The paper's "w/o Gaze": the masks of **every** tracked pedestrian (the salient set is
     /// everyone visible) — the same stream and architecture, with no selection by gaze.
     AllPedestrians,
+    /// The paper's "w/o Semantic": the gaze **heatmap** of each context step in the mask
+    /// stream instead of Semantic Saliency Matching's masks (recorded gaze in training and the
+    /// paper protocol, predicted gaze in deployment) — the same stream, architecture and β term.
+    GazeHeatmap,
 }
 
 impl PlannerMasks {
@@ -61,6 +124,7 @@ impl PlannerMasks {
             PlannerMasks::Recorded => "recorded",
             PlannerMasks::Shuffled => "shuffled",
             PlannerMasks::AllPedestrians => "all_pedestrians",
+            PlannerMasks::GazeHeatmap => "gaze_heatmap",
         }
     }
 }
@@ -72,10 +136,11 @@ impl std::str::FromStr for PlannerMasks {
             "recorded" => Ok(PlannerMasks::Recorded),
             "shuffled" => Ok(PlannerMasks::Shuffled),
             "all_pedestrians" | "all-pedestrians" => Ok(PlannerMasks::AllPedestrians),
+            "gaze_heatmap" | "gaze-heatmap" => Ok(PlannerMasks::GazeHeatmap),
             _ => Err(gazenav_data::UnknownName::new(
                 "planner masks",
                 s,
-                "recorded, shuffled, all_pedestrians",
+                "recorded, shuffled, all_pedestrians, gaze_heatmap",
             )),
         }
     }
@@ -92,6 +157,21 @@ fn legacy_window() -> u32 {
 fn legacy_context() -> ContextMasks {
     ContextMasks::PerStep
 }
+
+fn default_cgl_weight() -> f64 {
+    DEFAULT_CGL_WEIGHT
+}
+
+fn default_fovea_sigma() -> f64 {
+    crate::preprocess::FOVEA_SIGMA_DEG
+}
+
+fn default_blur_sigma() -> f64 {
+    crate::preprocess::PERIPHERY_BLUR_SIGMA_DEG
+}
+
+/// CGL's default weight `w` in `(1−w)·MSE + w·KL`: the authors' 0.5 (`compute_aux_loss`).
+pub const DEFAULT_CGL_WEIGHT: f64 = 0.5;
 
 /// Everything a run needs (saved as `config.json`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -145,6 +225,22 @@ pub struct TrainConfig {
     /// Masks the planner trains on (default: from recorded gaze).
     #[serde(default)]
     pub planner_masks: PlannerMasks,
+    /// How a ViNT or GNM run uses recorded gaze (none, CGL, foveated).
+    #[serde(default)]
+    pub gaze_method: GazeMethod,
+    /// CGL's weight `w` ([`DEFAULT_CGL_WEIGHT`]).
+    #[serde(default = "default_cgl_weight")]
+    pub cgl_weight: f64,
+    /// Foveated input: σ of the sharp region around the gaze point, degrees of visual angle.
+    #[serde(default = "default_fovea_sigma")]
+    pub fovea_sigma_deg: f64,
+    /// Foveated input: σ of the periphery's Gaussian blur, degrees of visual angle.
+    #[serde(default = "default_blur_sigma")]
+    pub blur_sigma_deg: f64,
+    /// Epochs of a foveated run's Gaze Predictor (default: `epochs`); the experiment runner
+    /// gives it Gaze2Nav's predictor budget.
+    #[serde(default)]
+    pub gaze_epochs: Option<usize>,
 }
 
 /// Default peak learning rate of a preset: the paper's 1e-4 for `paper`; 1e-3 for `tiny`.
@@ -189,6 +285,11 @@ impl TrainConfig {
             test_fraction: 0.2,
             device: "flex".into(),
             planner_masks: PlannerMasks::Recorded,
+            gaze_method: GazeMethod::None,
+            cgl_weight: DEFAULT_CGL_WEIGHT,
+            fovea_sigma_deg: crate::preprocess::FOVEA_SIGMA_DEG,
+            blur_sigma_deg: crate::preprocess::PERIPHERY_BLUR_SIGMA_DEG,
+            gaze_epochs: None,
         }
     }
 
@@ -224,7 +325,14 @@ impl TrainConfig {
             },
             saliency: self.saliency(),
             context_masks: self.context_masks,
+            gaze_maps: self.planner_masks == PlannerMasks::GazeHeatmap,
         }
+    }
+
+    /// Whether the run has a Gaze Predictor (`model/gaze.bpk`): Gaze2Nav, and foveated
+    /// baselines (for deployment).
+    pub fn has_gaze_predictor(&self) -> bool {
+        self.model == ModelKind::Gaze2nav || self.gaze_method == GazeMethod::Foveated
     }
 
     /// The prediction horizon, s, at the dataset's 5 Hz steps (k · spacing / 5).

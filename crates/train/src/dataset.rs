@@ -18,7 +18,8 @@
 
 use crate::error::{Result, TrainError};
 use crate::preprocess::{
-    heatmap_sigma, instance_pixels, people_mask, resize_mask, set_mask, to_input, InstancePixels,
+    foveate, heatmap, heatmap_sigma, instance_pixels, people_mask, resize_mask, set_mask, to_input,
+    InstancePixels,
 };
 use crate::saliency::{SaliencyMatcher, SaliencyParams};
 use gazenav_data::samples::{cut_samples, Sample, SampleConfig};
@@ -49,6 +50,9 @@ pub struct LoadConfig {
     pub saliency: SaliencyParams,
     /// Which salient set the context frames' masks show.
     pub context_masks: ContextMasks,
+    /// Whether to keep each step's recorded-gaze heatmap ([`RecData::gaze_maps`]; the "w/o
+    /// Semantic" planner's stream).
+    pub gaze_maps: bool,
 }
 
 impl LoadConfig {
@@ -64,6 +68,7 @@ impl LoadConfig {
             },
             saliency: SaliencyParams::default(),
             context_masks: ContextMasks::default(),
+            gaze_maps: false,
         }
     }
 }
@@ -96,6 +101,12 @@ pub struct RecData {
     pub visible: Vec<BTreeSet<u32>>,
     /// Training/evaluation samples (T past frames, k future waypoints).
     pub samples: Vec<Sample>,
+    /// Per step: the recorded-gaze heatmap at the model input (empty unless
+    /// [`LoadConfig::gaze_maps`]).
+    pub gaze_maps: Vec<Vec<f32>>,
+    /// Model-input pixels per degree of visual angle at the image centre (camera `fx` scaled to
+    /// the input width).
+    pub px_per_deg: f64,
 }
 
 impl RecData {
@@ -141,6 +152,31 @@ pub struct Data {
 }
 
 impl Data {
+    /// Foveates every frame in place around the gaze point `gaze(recording, step)` (normalised;
+    /// σ's in degrees, converted with each recording's [`RecData::px_per_deg`]). Where the gaze
+    /// is missing (a blink, a dropout) the last gaze point of the recording holds, and before the
+    /// first one the image centre.
+    pub fn foveate(
+        &mut self,
+        gaze: &dyn Fn(usize, usize) -> Option<[f64; 2]>,
+        fovea_deg: f64,
+        blur_deg: f64,
+    ) {
+        let input = self.input;
+        for (r, rec) in self.recs.iter_mut().enumerate() {
+            let (f, b) = (fovea_deg * rec.px_per_deg, blur_deg * rec.px_per_deg);
+            let mut last = [0.5, 0.5];
+            for (s, frame) in rec.frames.iter_mut().enumerate() {
+                if let Some(g) = gaze(r, s) {
+                    last = g;
+                }
+                if let Some(img) = frame.as_mut() {
+                    *img = foveate(img, input, last, f, b);
+                }
+            }
+        }
+    }
+
     /// Recording index by id.
     pub fn index_of(&self) -> HashMap<String, usize> {
         self.recs
@@ -217,6 +253,9 @@ fn load_recording(rec: &Recording, cfg: &LoadConfig) -> Result<RecData> {
         instance_pixels: vec![],
         visible: vec![],
         samples: vec![],
+        gaze_maps: vec![],
+        px_per_deg: rec.meta.camera.fx * 1f64.to_radians().tan() * input[1] as f64
+            / rec.meta.camera.width as f64,
     };
     data.people = data
         .instances
@@ -252,6 +291,10 @@ fn load_recording(rec: &Recording, cfg: &LoadConfig) -> Result<RecData> {
     data.masks = masks;
     data.salient = salient;
     data.samples = cut_samples(&data.id, data.scenario, &data.steps, &cfg.samples);
+    if cfg.gaze_maps {
+        let sigma = heatmap_sigma(input);
+        data.gaze_maps = gaze.iter().map(|g| heatmap(*g, input, sigma)).collect();
+    }
     Ok(data)
 }
 

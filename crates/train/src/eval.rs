@@ -18,16 +18,17 @@
 //! definitions ([`crate::metrics::paper`]).
 
 use crate::batch::{build, same_moment, Sources, Window};
-use crate::config::{ModelKind, PlannerMasks};
+use crate::config::{GazeMethod, ModelKind, PlannerMasks};
 use crate::dataset::{load, match_saliency, Data};
 use crate::error::{Result, TrainError};
 use crate::metrics::{ade, cos_sim, fde, frechet_from_origin, gaze_mae, paper, SaliencyF1, P2};
+use crate::preprocess::heatmap;
 use crate::rundir::{inference_device, load_module, windows, RunDir};
 use crate::tasks::{gaze_input, moment_of, planner_input, saliency_of};
 use burn::module::Module;
 use burn::tensor::{Device, Tensor};
 use gazenav_data::Scenario;
-use gazenav_models::{GazePredictor, ModelPreset, MotionPlanner, Vint};
+use gazenav_models::{GazePredictor, Gnm, ModelPreset, MotionPlanner, Vint};
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
@@ -92,6 +93,7 @@ impl MaskSource {
             PlannerMasks::Recorded => MaskSource::Recorded,
             PlannerMasks::Shuffled => MaskSource::Shuffled,
             PlannerMasks::AllPedestrians => MaskSource::AllPedestrians,
+            PlannerMasks::GazeHeatmap => MaskSource::Recorded,
         }
     }
 }
@@ -194,7 +196,7 @@ fn to_p2(t: Tensor<3>) -> Vec<Vec<P2>> {
 /// masks it was trained on.
 pub fn evaluate(run: &Path, data: &Path, mode: EvalMode) -> Result<EvalResult> {
     let masks = match RunDir::open(run)?.config.planner_masks {
-        PlannerMasks::Recorded => MaskSource::Predicted,
+        PlannerMasks::Recorded | PlannerMasks::GazeHeatmap => MaskSource::Predicted,
         m => MaskSource::of_training(m),
     };
     evaluate_with(run, data, mode, masks)
@@ -211,7 +213,7 @@ pub fn evaluate_with(
     let cfg = &run.config;
     let p = cfg.model_preset()?;
     let test = run.split()?.test;
-    let d = load(data, &cfg.load_config(&p), Some(&test))?;
+    let mut d = load(data, &cfg.load_config(&p), Some(&test))?;
     let dev = inference_device(cfg)?;
     let wins = windows(&d, &test);
     if wins.is_empty() {
@@ -221,6 +223,36 @@ pub fn evaluate_with(
         });
     }
     let mut gaze = GazeScores::default();
+    // A foveated baseline sees its frames foveated around recorded gaze (paper protocol) or its
+    // own Gaze Predictor's (deployment; `masks` then names the gaze source).
+    let foveated = cfg.gaze_method == GazeMethod::Foveated;
+    let mut fovea_source = "none";
+    if foveated {
+        let around: Vec<Vec<Option<[f64; 2]>>> = match mask_source {
+            MaskSource::Predicted => {
+                let g = load_module(&run, "gaze", GazePredictor::new(&p, &dev))?.valid();
+                let ghat = predict_gaze(&d, &g, mode, &dev);
+                for (r, rec) in d.recs.iter().enumerate() {
+                    gaze.add_gaze(rec, &ghat[r]);
+                }
+                fovea_source = "predicted";
+                ghat
+            }
+            _ => {
+                fovea_source = "recorded";
+                d.recs
+                    .iter()
+                    .map(|r| (0..r.steps.len()).map(|s| r.gaze_norm(s)).collect())
+                    .collect()
+            }
+        };
+        d.foveate(
+            &|r, s| around[r][s],
+            cfg.fovea_sigma_deg,
+            cfg.blur_sigma_deg,
+        );
+    }
+    let d = d;
     let no_gaze = |_: usize, _: usize| None;
     let no_masks = Sources::gaze_only(&no_gaze);
     let (preds, masks_name) = match cfg.model {
@@ -239,7 +271,21 @@ pub fn evaluate_with(
                 plan(&d, &wins, &p, &dev, (&no_masks, false), |b| {
                     m.forward(&planner_input(b)).waypoints
                 }),
-                "none",
+                fovea_source,
+            )
+        }
+        ModelKind::Gnm => {
+            let arch = if cfg.gaze_method == GazeMethod::Cgl {
+                Gnm::with_attention(&p, &dev)
+            } else {
+                Gnm::new(&p, &dev)
+            };
+            let m = load_module(&run, "gnm", arch)?.valid();
+            (
+                plan(&d, &wins, &p, &dev, (&no_masks, false), |b| {
+                    m.forward(&b.frames).waypoints
+                }),
+                fovea_source,
             )
         }
         ModelKind::Gaze2nav => {
@@ -254,7 +300,23 @@ pub fn evaluate_with(
             }
             let zeros = vec![0f32; d.input[0] * d.input[1]];
             let empty = BTreeSet::new();
+            // "w/o Semantic": the stream is the gaze heatmap itself, of predicted gaze in
+            // deployment, of recorded gaze in the paper protocol (`rec.gaze_maps`).
+            let heatmaps = cfg.planner_masks == PlannerMasks::GazeHeatmap;
+            let predicted_maps: Vec<Vec<Vec<f32>>> = if heatmaps {
+                ghat.iter()
+                    .map(|g| g.iter().map(|x| heatmap(*x, d.input, d.sigma())).collect())
+                    .collect()
+            } else {
+                vec![]
+            };
             let sal = |r: usize, t: usize| -> (&BTreeSet<u32>, &[f32]) {
+                if heatmaps {
+                    return match mask_source {
+                        MaskSource::Predicted => (&empty, predicted_maps[r][t].as_slice()),
+                        _ => saliency_of(&d, PlannerMasks::GazeHeatmap, r, t),
+                    };
+                }
                 match mask_source {
                     MaskSource::Predicted => (&predicted[r].0[t], predicted[r].1[t].as_slice()),
                     MaskSource::Recorded | MaskSource::Shuffled => {
@@ -315,14 +377,18 @@ pub fn evaluate_with(
     for (k, (sum, cnt)) in by {
         ade_by_scenario.insert(k, Some(sum / cnt as f64));
     }
-    let is_g2n = cfg.model == ModelKind::Gaze2nav;
+    // Gaze scores where the run predicts gaze; saliency F1 where it also selects pedestrians
+    // (not "w/o Semantic", whose stream is the heatmap, nor the foveated baselines).
+    let has_gaze = cfg.model == ModelKind::Gaze2nav || !gaze.pred.is_empty();
+    let has_sets =
+        cfg.model == ModelKind::Gaze2nav && cfg.planner_masks != PlannerMasks::GazeHeatmap;
     let paper_units = PaperUnits {
         ade_mse: mse / n,
         fde: f / n,
         frechet: fr0 / n,
         cos_sim: cc / n,
-        gaze_mae_px: is_g2n.then(|| gaze.paper_mae()).flatten(),
-        saliency_f1: is_g2n.then(|| gaze.set_f1.f1()),
+        gaze_mae_px: has_gaze.then(|| gaze.paper_mae()).flatten(),
+        saliency_f1: has_sets.then(|| gaze.set_f1.f1()),
     };
     Ok(EvalResult {
         model: cfg.model.name().into(),
@@ -334,9 +400,9 @@ pub fn evaluate_with(
         frechet: fr / n,
         cos_sim: c / n,
         ade_by_scenario,
-        gaze_mae_px: is_g2n.then(|| gaze.mae_px()).flatten(),
-        gaze_mae_norm: is_g2n.then(|| gaze.mae_norm()).flatten(),
-        saliency_f1: is_g2n.then(|| gaze.f1.f1()),
+        gaze_mae_px: has_gaze.then(|| gaze.mae_px()).flatten(),
+        gaze_mae_norm: has_gaze.then(|| gaze.mae_norm()).flatten(),
+        saliency_f1: has_sets.then(|| gaze.f1.f1()),
         samples: wins.len(),
         paper_units,
         sample_ade,
@@ -378,6 +444,17 @@ impl GazeScores {
         self.set_f1.add_trajectory(&ever_p, &ever_r);
     }
 
+    /// One recording's gaze predictions `ghat` alone (a foveated baseline: no salient sets).
+    fn add_gaze(&mut self, rec: &crate::dataset::RecData, ghat: &[Option<[f64; 2]>]) {
+        for (s, g) in ghat.iter().enumerate() {
+            if let (Some(a), Some(b)) = (*g, rec.gaze_norm(s)) {
+                self.pred.push(a);
+                self.truth.push(b);
+                self.px += gaze_mae(&[a], &[b], rec.camera.0 as f64, rec.camera.1 as f64).px;
+            }
+        }
+    }
+
     fn mae_px(&self) -> Option<f64> {
         (!self.pred.is_empty()).then(|| self.px / self.pred.len() as f64)
     }
@@ -404,6 +481,7 @@ fn plan(
     let needs = crate::batch::Needs {
         masks,
         heatmaps: false,
+        gaze_map: false,
     };
     let mut out = vec![];
     for c in wins.chunks(EVAL_BATCH) {
@@ -429,6 +507,7 @@ fn predict_gaze(
     let needs = crate::batch::Needs {
         masks: false,
         heatmaps: true,
+        gaze_map: false,
     };
     let run = |wins: &[Window], pred: &Vec<Vec<Option<[f64; 2]>>>| -> Vec<[f64; 2]> {
         let recorded = |r: usize, s: usize| d.recs[r].gaze_norm(s);

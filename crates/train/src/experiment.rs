@@ -17,88 +17,149 @@
 //!   sign-flip p-value. Samples of one recording are correlated, so this CI is narrower than
 //!   the truth; the per-seed test is the conservative one.
 
-use crate::config::{ModelKind, PlannerMasks};
+use crate::config::{GazeMethod, ModelKind, PlannerMasks, TrainConfig};
 use crate::eval::{EvalMode, EvalResult, MaskSource};
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
-/// One trained configuration of an experiment.
+/// One trained configuration of an experiment: a model kind and the settings that make it the
+/// paper's row of that name (each differs from Gaze2Nav, or from its baseline, only where its
+/// name says; see [`RowSpec::apply`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct RowSpec {
-    /// Row name (`vint`, `gaze2nav`, `gaze2nav_shuffled`, `wo_gaze`, `vint_pooled`).
+    /// Row name (one of [`ROW_NAMES`]).
     pub name: &'static str,
     /// Model trained.
     pub model: ModelKind,
     /// Masks the planner trains on.
     pub planner_masks: PlannerMasks,
-    /// Evaluations reported: (mode, planner masks).
+    /// How a baseline uses recorded gaze.
+    pub gaze_method: GazeMethod,
+    /// α, when the row fixes it (w/o MotionReg: 0).
+    pub alpha: Option<f64>,
+    /// β, when the row fixes it (w/o GazeReg: 0).
+    pub beta: Option<f64>,
+    /// Evaluations reported: (mode, planner masks — for foveated rows, the gaze the frames are
+    /// foveated around).
     pub evals: Vec<(EvalMode, MaskSource)>,
 }
 
-/// The rows `gazenav experiment` knows.
-pub const ROW_NAMES: [&str; 5] = [
+/// The rows `gazenav experiment` knows: the paper's Tables 2–4 (GNM, GNM+CGL, GNM+Foveated, ViNT,
+/// ViNT+CGL, ViNT+Foveated, Gaze2Nav and the ablations) and gazenav's controls.
+pub const ROW_NAMES: [&str; 13] = [
+    "gnm",
+    "gnm_cgl",
+    "gnm_foveated",
     "vint",
+    "vint_cgl",
+    "vint_foveated",
     "gaze2nav",
-    "gaze2nav_shuffled",
     "wo_gaze",
+    "wo_semantic",
+    "wo_gazereg",
+    "wo_motionreg",
+    "gaze2nav_shuffled",
     "vint_pooled",
 ];
 
 /// The row called `name`.
 pub fn row_spec(name: &str) -> Option<RowSpec> {
     let (tf, dep) = (EvalMode::TeacherForced, EvalMode::Deployment);
-    let spec = |name, model, planner_masks, evals| {
-        Some(RowSpec {
-            name,
-            model,
-            planner_masks,
-            evals,
-        })
+    let no_gaze = vec![(dep, MaskSource::Predicted)];
+    let both = vec![(tf, MaskSource::Recorded), (dep, MaskSource::Predicted)];
+    let row = |name, model, gaze_method, evals: &Vec<(EvalMode, MaskSource)>| RowSpec {
+        name,
+        model,
+        planner_masks: PlannerMasks::Recorded,
+        gaze_method,
+        alpha: None,
+        beta: None,
+        evals: evals.clone(),
     };
-    match name {
-        "vint" => spec(
-            "vint",
-            ModelKind::Vint,
-            PlannerMasks::Recorded,
-            vec![(dep, MaskSource::Predicted)],
-        ),
-        "vint_pooled" => spec(
-            "vint_pooled",
-            ModelKind::VintPooled,
-            PlannerMasks::Recorded,
-            vec![(dep, MaskSource::Predicted)],
-        ),
-        "gaze2nav" => spec(
-            "gaze2nav",
-            ModelKind::Gaze2nav,
-            PlannerMasks::Recorded,
-            vec![(tf, MaskSource::Recorded), (dep, MaskSource::Predicted)],
-        ),
-        "gaze2nav_shuffled" => spec(
-            "gaze2nav_shuffled",
-            ModelKind::Gaze2nav,
-            PlannerMasks::Shuffled,
-            vec![(tf, MaskSource::Shuffled)],
-        ),
-        "wo_gaze" => spec(
-            "wo_gaze",
-            ModelKind::Gaze2nav,
-            PlannerMasks::AllPedestrians,
-            vec![(tf, MaskSource::AllPedestrians)],
-        ),
-        _ => None,
-    }
+    use GazeMethod::{Cgl, Foveated, None as NoGaze};
+    use ModelKind::{Gaze2nav, Gnm, Vint, VintPooled};
+    Some(match name {
+        "gnm" => row("gnm", Gnm, NoGaze, &no_gaze),
+        "gnm_cgl" => row("gnm_cgl", Gnm, Cgl, &no_gaze),
+        "gnm_foveated" => row("gnm_foveated", Gnm, Foveated, &both),
+        "vint" => row("vint", Vint, NoGaze, &no_gaze),
+        "vint_cgl" => row("vint_cgl", Vint, Cgl, &no_gaze),
+        "vint_foveated" => row("vint_foveated", Vint, Foveated, &both),
+        "vint_pooled" => row("vint_pooled", VintPooled, NoGaze, &no_gaze),
+        "gaze2nav" => row("gaze2nav", Gaze2nav, NoGaze, &both),
+        "wo_semantic" => RowSpec {
+            planner_masks: PlannerMasks::GazeHeatmap,
+            ..row("wo_semantic", Gaze2nav, NoGaze, &both)
+        },
+        "wo_gazereg" => RowSpec {
+            beta: Some(0.0),
+            ..row("wo_gazereg", Gaze2nav, NoGaze, &both)
+        },
+        "wo_motionreg" => RowSpec {
+            alpha: Some(0.0),
+            ..row("wo_motionreg", Gaze2nav, NoGaze, &both)
+        },
+        "gaze2nav_shuffled" => RowSpec {
+            planner_masks: PlannerMasks::Shuffled,
+            ..row(
+                "gaze2nav_shuffled",
+                Gaze2nav,
+                NoGaze,
+                &vec![(tf, MaskSource::Shuffled)],
+            )
+        },
+        // Every tracked pedestrian's mask: no gaze at all, so one entry serves both protocols.
+        "wo_gaze" => RowSpec {
+            planner_masks: PlannerMasks::AllPedestrians,
+            ..row(
+                "wo_gaze",
+                Gaze2nav,
+                NoGaze,
+                &vec![(tf, MaskSource::AllPedestrians)],
+            )
+        },
+        _ => return None,
+    })
 }
 
-/// The protocol an entry belongs to: `paper` (recorded-gaze or control masks, teacher-forced
-/// gaze), `deployment` (predicted gaze and masks), or `—` for ViNT (no gaze).
-pub fn protocol(model: ModelKind, mode: EvalMode, masks: MaskSource) -> &'static str {
-    match (model, mode, masks) {
-        (ModelKind::Vint | ModelKind::VintPooled, _, _) => "none",
-        (_, EvalMode::Deployment, MaskSource::Predicted) => "deployment",
-        (_, EvalMode::TeacherForced, MaskSource::Predicted) => "teacher_forced_predicted",
-        _ => "paper",
+impl RowSpec {
+    /// Sets this row's model and settings on `cfg` (leaving every other setting as given).
+    /// `epochs` is ViNT's budget: Gaze2Nav-family rows train each phase for half of it (so the
+    /// planner's two halves add up to ViNT's), and a foveated row's Gaze Predictor as many as
+    /// Gaze2Nav's.
+    pub fn apply(&self, cfg: &mut TrainConfig, epochs: usize) {
+        cfg.model = self.model;
+        cfg.planner_masks = self.planner_masks;
+        cfg.gaze_method = self.gaze_method;
+        if let Some(a) = self.alpha {
+            cfg.alpha = a;
+        }
+        if let Some(b) = self.beta {
+            cfg.beta = b;
+        }
+        cfg.epochs = match self.model {
+            ModelKind::Gaze2nav => epochs.div_ceil(2),
+            _ => epochs,
+        };
+        cfg.gaze_epochs = (self.gaze_method == GazeMethod::Foveated).then(|| epochs.div_ceil(2));
+    }
+
+    /// Whether the row uses gaze at test time (Gaze2Nav's family and the foveated baselines).
+    pub fn gaze_at_test(&self) -> bool {
+        self.model == ModelKind::Gaze2nav || self.gaze_method == GazeMethod::Foveated
+    }
+
+    /// The protocol of one of its entries: `none` (no gaze at test: ViNT, GNM, the CGL
+    /// baselines, whose gaze is a training signal only), `deployment` (predicted gaze), `paper`
+    /// (recorded-gaze or control masks, teacher-forced gaze), `teacher_forced_predicted`.
+    pub fn protocol(&self, mode: EvalMode, masks: MaskSource) -> &'static str {
+        match (self.gaze_at_test(), mode, masks) {
+            (false, _, _) => "none",
+            (_, EvalMode::Deployment, MaskSource::Predicted) => "deployment",
+            (_, EvalMode::TeacherForced, MaskSource::Predicted) => "teacher_forced_predicted",
+            _ => "paper",
+        }
     }
 }
 
@@ -618,11 +679,48 @@ mod tests {
         }
         assert!(row_spec("nope").is_none());
         let g = row_spec("gaze2nav").unwrap();
-        assert_eq!(protocol(g.model, g.evals[0].0, g.evals[0].1), "paper");
-        assert_eq!(protocol(g.model, g.evals[1].0, g.evals[1].1), "deployment");
+        assert_eq!(g.protocol(g.evals[0].0, g.evals[0].1), "paper");
+        assert_eq!(g.protocol(g.evals[1].0, g.evals[1].1), "deployment");
+        let c = row_spec("vint_cgl").unwrap();
+        assert_eq!(c.protocol(c.evals[0].0, c.evals[0].1), "none");
+        let f = row_spec("gnm_foveated").unwrap();
+        assert_eq!(f.protocol(f.evals[1].0, f.evals[1].1), "deployment");
         assert_eq!(
             row_spec("wo_gaze").unwrap().planner_masks,
             PlannerMasks::AllPedestrians
         );
+    }
+
+    /// The fields of a row's run config that differ from `base`'s (as JSON keys).
+    fn changed(row: &str, base: &str) -> Vec<String> {
+        let cfg = |name: &str| {
+            let mut c = TrainConfig::new(ModelKind::Vint, "d", "o");
+            row_spec(name).unwrap().apply(&mut c, 4);
+            serde_json::to_value(c).unwrap()
+        };
+        let (a, b) = (cfg(row), cfg(base));
+        let (a, b) = (a.as_object().unwrap(), b.as_object().unwrap());
+        let mut k: Vec<String> = a.keys().filter(|k| a[*k] != b[*k]).cloned().collect();
+        k.sort();
+        k
+    }
+
+    /// Each ablation and gaze-integration row differs from its reference only where its name
+    /// says.
+    #[test]
+    fn each_row_differs_only_where_its_name_says() {
+        assert_eq!(changed("wo_gaze", "gaze2nav"), ["planner_masks"]);
+        assert_eq!(changed("wo_semantic", "gaze2nav"), ["planner_masks"]);
+        assert_eq!(changed("wo_gazereg", "gaze2nav"), ["beta"]);
+        assert_eq!(changed("wo_motionreg", "gaze2nav"), ["alpha"]);
+        assert_eq!(changed("gaze2nav_shuffled", "gaze2nav"), ["planner_masks"]);
+        assert_eq!(changed("vint_cgl", "vint"), ["gaze_method"]);
+        assert_eq!(changed("gnm_cgl", "gnm"), ["gaze_method"]);
+        // Foveated also trains its own Gaze Predictor, on Gaze2Nav's predictor budget.
+        assert_eq!(
+            changed("vint_foveated", "vint"),
+            ["gaze_epochs", "gaze_method"]
+        );
+        assert_eq!(changed("gnm", "vint"), ["model"]);
     }
 }

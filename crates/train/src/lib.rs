@@ -32,7 +32,7 @@ pub mod saliency;
 pub mod tasks;
 pub mod trainer;
 
-pub use config::{ModelKind, PlannerMasks, TrainConfig};
+pub use config::{GazeMethod, ModelKind, PlannerMasks, TrainConfig};
 pub use error::TrainError;
 pub use eval::{
     evaluate, gaze_references, mean_future_reference, EvalMode, EvalResult, GazeReferences,

@@ -28,11 +28,11 @@
 //! [`gazenav_engine::checkpoint`]),
 //! `model/*.bpk`, `log.json` (per-epoch losses of every phase).
 
-use crate::config::{ModelKind, Split, TrainConfig};
+use crate::config::{GazeMethod, ModelKind, PlannerMasks, Split, TrainConfig};
 use crate::dataset::load;
 use crate::error::{Result, TrainError};
 use crate::rundir::{device_of, read_log, windows, RunDir};
-use crate::tasks::{GazeTask, PlannerTask, VintTask};
+use crate::tasks::{GazeTask, GnmTask, PlannerTask, VintTask};
 use crate::trainer::fit;
 use burn::module::Module;
 use burn::tensor::Device;
@@ -41,7 +41,7 @@ use gazenav_data::write_atomic;
 use gazenav_engine::{
     init_seed, load_model, save_model_atomic, EpochLog, FitConfig, Progress, ScheduleSpan,
 };
-use gazenav_models::{GazePredictor, MotionPlanner, Vint};
+use gazenav_models::{GazePredictor, Gnm, MotionPlanner, Vint};
 use std::path::{Path, PathBuf};
 
 /// Seeds the device and builds a module (initialisation depends on seed and phase only).
@@ -53,6 +53,7 @@ fn init<M>(dev: &Device, seed: u64, phase: usize, f: impl FnOnce(&Device) -> M) 
 /// Trains a run as configured (resuming when `resume`); returns the run folder.
 pub fn train(cfg: &TrainConfig, resume: bool, progress: &mut dyn Progress) -> Result<RunDir> {
     let p = cfg.model_preset()?;
+    check(cfg)?;
     let out = &cfg.out;
     let cfg_path = out.join("config.json");
     if resume && cfg_path.exists() {
@@ -88,7 +89,7 @@ pub fn train(cfg: &TrainConfig, resume: bool, progress: &mut dyn Progress) -> Re
         tr.len(),
         cfg.data.display()
     );
-    let data = load(&cfg.data, &cfg.load_config(&p), Some(&tr))?;
+    let mut data = load(&cfg.data, &cfg.load_config(&p), Some(&tr))?;
     let train_w = windows(&data, &tr);
     if train_w.is_empty() {
         return Err(TrainError::Empty {
@@ -105,21 +106,65 @@ pub fn train(cfg: &TrainConfig, resume: bool, progress: &mut dyn Progress) -> Re
     let fc = cfg.fit_config();
     let bt = cfg.batching();
     match cfg.model {
-        ModelKind::Vint => {
-            // The planner without masks. With `epochs` = 2 × Gaze2Nav's it is optimised as the
-            // planner's two halves together are (one schedule, the same batches and streams).
-            let task = PlannerTask {
-                beta: 0.0,
-                partner: None,
-                future: p.future,
-                masks: None,
+        ModelKind::Vint | ModelKind::Gnm => {
+            // Foveated: the run's own Gaze Predictor first, on the sharp frames (α = 0: no
+            // planner partner), for deployment; then the frames are foveated around the
+            // recorded gaze for the baseline's training.
+            if cfg.gaze_method == GazeMethod::Foveated {
+                train_gaze_alone(cfg, &run, &data, &train_w, resume, &dev, progress)?;
+                let recorded: Vec<Vec<Option<[f64; 2]>>> = data
+                    .recs
+                    .iter()
+                    .map(|r| (0..r.steps.len()).map(|s| r.gaze_norm(s)).collect())
+                    .collect();
+                data.foveate(
+                    &|r, s| recorded[r][s],
+                    cfg.fovea_sigma_deg,
+                    cfg.blur_sigma_deg,
+                );
+            }
+            let cgl = if cfg.gaze_method == GazeMethod::Cgl {
+                cfg.cgl_weight
+            } else {
+                0.0
             };
-            let m = init(&dev, cfg.seed, 0, |d| MotionPlanner::without_masks(&p, d));
-            let (m, st) = fit(
-                &task, m, &data, &train_w, &fc, bt, 0, "vint", &ckpt, resume, &dev, progress,
-            )?;
-            save_model_atomic(&m, &run.model_path("vint"))?;
-            append_log(out, &st.history)?;
+            if cfg.model == ModelKind::Vint {
+                // The planner without masks. With `epochs` = 2 × Gaze2Nav's it is optimised as
+                // the planner's two halves together are (one schedule, the same batches and
+                // streams).
+                let task = PlannerTask {
+                    beta: 0.0,
+                    partner: None,
+                    future: p.future,
+                    masks: None,
+                    cgl,
+                    grid: p.grid(),
+                };
+                let m = init(&dev, cfg.seed, 0, |d| MotionPlanner::without_masks(&p, d));
+                let (m, st) = fit(
+                    &task, m, &data, &train_w, &fc, bt, 0, "vint", &ckpt, resume, &dev, progress,
+                )?;
+                save_model_atomic(&m, &run.model_path("vint"))?;
+                append_log(out, &st.history)?;
+            } else {
+                let task = GnmTask {
+                    future: p.future,
+                    cgl,
+                    grid: p.gnm_grid(),
+                };
+                let m = init(&dev, cfg.seed, 0, |d| {
+                    if cgl > 0.0 {
+                        Gnm::with_attention(&p, d)
+                    } else {
+                        Gnm::new(&p, d)
+                    }
+                });
+                let (m, st) = fit(
+                    &task, m, &data, &train_w, &fc, bt, 0, "gnm", &ckpt, resume, &dev, progress,
+                )?;
+                save_model_atomic(&m, &run.model_path("gnm"))?;
+                append_log(out, &st.history)?;
+            }
         }
         ModelKind::VintPooled => {
             let task = VintTask { future: p.future };
@@ -157,6 +202,8 @@ pub fn train(cfg: &TrainConfig, resume: bool, progress: &mut dyn Progress) -> Re
                     partner: None,
                     future: p.future,
                     masks: Some(masks),
+                    cgl: 0.0,
+                    grid: p.grid(),
                 };
                 let m = init(&dev, cfg.seed, 0, |d| MotionPlanner::new(&p, d));
                 let (m, st) = fit(
@@ -206,6 +253,8 @@ pub fn train(cfg: &TrainConfig, resume: bool, progress: &mut dyn Progress) -> Re
                     partner,
                     future: p.future,
                     masks: Some(masks),
+                    cgl: 0.0,
+                    grid: p.grid(),
                 };
                 let label = if cfg.beta > 0.0 {
                     "planner(β)"
@@ -232,6 +281,73 @@ pub fn train(cfg: &TrainConfig, resume: bool, progress: &mut dyn Progress) -> Re
         }
     }
     Ok(run)
+}
+
+/// A foveated baseline's Gaze Predictor (phase 1, α = 0, `gaze_epochs` epochs): the same
+/// initialisation, batches and streams as Gaze2Nav's predictor, without the planner partner.
+fn train_gaze_alone(
+    cfg: &TrainConfig,
+    run: &RunDir,
+    data: &crate::dataset::Data,
+    train_w: &[crate::batch::Window],
+    resume: bool,
+    dev: &Device,
+    progress: &mut dyn Progress,
+) -> Result<()> {
+    let p = cfg.model_preset()?;
+    let pg = run.model_path("gaze");
+    if resume && pg.exists() {
+        return Ok(());
+    }
+    let task = GazeTask {
+        alpha: 0.0,
+        partner: None,
+        future: p.future,
+        masks: PlannerMasks::Recorded,
+    };
+    let fc = FitConfig {
+        epochs: cfg.gaze_epochs.unwrap_or(cfg.epochs),
+        ..cfg.fit_config()
+    };
+    let m = init(dev, cfg.seed, 1, |d| GazePredictor::new(&p, d));
+    let (m, st) = fit(
+        &task,
+        m,
+        data,
+        train_w,
+        &fc,
+        cfg.batching(),
+        1,
+        "gaze",
+        &run.path.join("ckpt"),
+        resume,
+        dev,
+        progress,
+    )?;
+    save_model_atomic(&m, &pg)?;
+    append_log(&run.path, &st.history)
+}
+
+/// Settings no model can train with, refused before anything is written.
+fn check(cfg: &TrainConfig) -> Result<()> {
+    let bad = |m: String| Err(TrainError::Invalid(m));
+    if cfg.gaze_method != GazeMethod::None && !matches!(cfg.model, ModelKind::Vint | ModelKind::Gnm)
+    {
+        return bad(format!(
+            "--gaze-method {} applies to the vint and gnm baselines, not {}",
+            cfg.gaze_method.name(),
+            cfg.model.name()
+        ));
+    }
+    if cfg.planner_masks == PlannerMasks::GazeHeatmap
+        && cfg.context_masks != crate::dataset::ContextMasks::PerStep
+    {
+        return bad("gaze-heatmap planner masks need per-step context masks".into());
+    }
+    if !(0.0..=1.0).contains(&cfg.cgl_weight) || cfg.fovea_sigma_deg <= 0.0 {
+        return bad("cgl_weight must be in [0, 1] and fovea_sigma_deg positive".into());
+    }
+    Ok(())
 }
 
 /// Adds a phase's epoch logs to `log.json` (replacing entries of the same phase and epoch).

@@ -1,6 +1,6 @@
-//! The three training tasks: ViNT, the Motion Planner (optionally aligned with a frozen Gaze
-//! Predictor's `A_gaze`), and the Gaze Predictor (optionally aligned with a frozen planner's
-//! `A_act`). All train on **recorded** data: the gaze history is the recorded gaze and the
+//! The training tasks: ViNT, the Motion Planner (optionally aligned with a frozen Gaze
+//! Predictor's `A_gaze`, or — as ViNT+CGL — with the recorded gaze map), GNM (optionally with
+//! CGL), and the Gaze Predictor (optionally aligned with a frozen planner's `A_act`). All train on **recorded** data: the gaze history is the recorded gaze and the
 //! planner's masks come from Semantic Saliency Matching with the recorded gaze (see
 //! `docs/train.md` for why).
 
@@ -9,8 +9,8 @@ use crate::config::PlannerMasks;
 use crate::dataset::Data;
 use crate::trainer::WindowTask;
 use burn::tensor::Device;
-use gazenav_models::losses::{gaze_loss, planner_loss, LossParts};
-use gazenav_models::{GazeInput, GazePredictor, MotionPlanner, PlannerInput, Vint};
+use gazenav_models::losses::{gaze_loss, planner_loss, pooled_gaze_target, LossParts};
+use gazenav_models::{GazeInput, GazePredictor, Gnm, MotionPlanner, PlannerInput, Vint};
 use std::collections::BTreeSet;
 
 fn batch_recorded(
@@ -37,6 +37,8 @@ pub fn saliency_of(
             (&rec.salient[t], rec.masks[t].as_slice())
         }
         PlannerMasks::AllPedestrians => (&rec.visible[t], rec.people[t].as_slice()),
+        // No salient set: the stream is the gaze map itself (per-step context masks only).
+        PlannerMasks::GazeHeatmap => (&rec.visible[t], rec.gaze_maps[t].as_slice()),
     }
 }
 
@@ -127,6 +129,11 @@ pub struct PlannerTask {
     /// Masks the planner trains on (the controls: [`PlannerMasks::Shuffled`],
     /// [`PlannerMasks::AllPedestrians`]); None for the planner without a mask stream (ViNT).
     pub masks: Option<PlannerMasks>,
+    /// CGL's weight `w` (ViNT+CGL: `(1−w)·MSE + w·KL(G ‖ A_act)` with `G` the pooled recorded
+    /// gaze map); 0 without CGL. Exclusive with β.
+    pub cgl: f64,
+    /// The attention grid `[h, w]` (the current frame's patch grid), for CGL's target.
+    pub grid: [usize; 2],
 }
 
 impl WindowTask for PlannerTask {
@@ -135,10 +142,20 @@ impl WindowTask for PlannerTask {
         Needs {
             masks: self.masks.is_some(),
             heatmaps: self.partner.is_some() && self.beta > 0.0,
+            gaze_map: self.cgl > 0.0,
         }
     }
     fn loss(&self, m: &MotionPlanner, b: &Batch) -> LossParts {
         let out = m.forward(&planner_input(b));
+        if self.cgl > 0.0 {
+            let g = pooled_gaze_target(b.gaze_map.clone().expect("CGL batch"), self.grid);
+            return planner_loss(
+                out.waypoints,
+                b.waypoints.clone(),
+                Some((g, out.attention)),
+                self.cgl,
+            );
+        }
         let attn = match (&self.partner, self.beta > 0.0) {
             (Some(g), true) => Some((g.forward(&gaze_input(b)).attention.detach(), out.attention)),
             _ => None,
@@ -154,6 +171,41 @@ impl WindowTask for PlannerTask {
             self.masks.unwrap_or_default(),
             device,
         )
+    }
+}
+
+/// GNM: MSE on the waypoints, plus CGL `w·KL(G ‖ A)` on its 1×1-conv attention head when
+/// `cgl > 0` (the model must then be built [`Gnm::with_attention`]).
+pub struct GnmTask {
+    /// Waypoints predicted per sample (the paper's k = 2).
+    pub future: usize,
+    /// CGL's weight `w`; 0 without CGL.
+    pub cgl: f64,
+    /// GNM's last feature-map grid `[h, w]`, for CGL's target.
+    pub grid: [usize; 2],
+}
+
+impl WindowTask for GnmTask {
+    type Model = Gnm;
+    fn needs(&self) -> Needs {
+        Needs {
+            gaze_map: self.cgl > 0.0,
+            ..Needs::default()
+        }
+    }
+    fn loss(&self, m: &Gnm, b: &Batch) -> LossParts {
+        let out = m.forward(&b.frames);
+        let attn = (self.cgl > 0.0).then(|| {
+            let g = pooled_gaze_target(b.gaze_map.clone().expect("CGL batch"), self.grid);
+            (
+                g,
+                out.attention.expect("GNM with CGL has an attention head"),
+            )
+        });
+        planner_loss(out.waypoints, b.waypoints.clone(), attn, self.cgl)
+    }
+    fn batch(&self, data: &Data, w: &[Window], device: &Device) -> Batch {
+        batch_recorded(data, w, self.needs(), self.future, device)
     }
 }
 
@@ -175,6 +227,7 @@ impl WindowTask for GazeTask {
         Needs {
             masks: self.partner.is_some() && self.alpha > 0.0,
             heatmaps: true,
+            gaze_map: false,
         }
     }
     fn loss(&self, m: &GazePredictor, b: &Batch) -> LossParts {
