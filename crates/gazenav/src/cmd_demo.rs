@@ -187,7 +187,7 @@ fn train_and_compare(a: &DemoArgs, dataset: &Path) -> anyhow::Result<String> {
         // which together follow ViNT's schedule and batches (a paired comparison).
         cfg.epochs = match model {
             ModelKind::Vint | ModelKind::VintPooled | ModelKind::Gnm => a.epochs,
-            ModelKind::Gaze2nav => a.epochs.div_ceil(2),
+            ModelKind::Gaze2nav | ModelKind::SalientMaskPred => a.epochs.div_ceil(2),
         };
         let resume =
             gazenav_train::RunDir::open(&cfg.out).is_ok_and(|r| cfg.same_training(&r.config));

@@ -3,9 +3,10 @@
 //! write `OUT/tables.json` and `OUT/tables.md` (`gazenav_train::experiment`).
 //!
 //! Layout of `OUT`: `dataset/` (when simulated here), `runs/<row>/seed<S>/` (run folders, with
-//! `config.json` given to the training process and `train.log`), `cells/<row>_seed<S>_<protocol>.json`
-//! (one finished evaluation each — a table can be completed over several sittings), `tables.json`,
-//! `tables.md`. A killed experiment resumes: finished cells are kept, trainings continue from their
+//! `config.json` given to the training process and `train.log`),
+//! `cells/<row>_seed<S>_<protocol>.json` (one finished evaluation each — a table can be
+//! completed over several sittings), `tables.json`, `tables.md`, and the bar chart `ade.png` /
+//! `ade.svg`. A killed experiment resumes: finished cells are kept, trainings continue from their
 //! checkpoints. Trainings run as `gazenav train --config` child processes, `--jobs` at a time
 //! (Burn's CPU backend keeps a training at about one core).
 
@@ -65,6 +66,10 @@ pub struct ExperimentArgs {
     /// Trainings at a time.
     #[arg(long, default_value_t = 2)]
     pub jobs: usize,
+    /// α and β from a `gazenav tune` result (`tune.json`) for the Gaze2Nav rows (rows that fix
+    /// one, w/o MotionReg and w/o GazeReg, keep theirs); default α = β = 0.5.
+    #[arg(long)]
+    pub tuned: Option<PathBuf>,
 }
 
 /// One (row, seed) of the experiment.
@@ -91,11 +96,9 @@ impl Job {
 
     /// The run's final weights exist and were trained with this configuration.
     fn trained(&self) -> bool {
-        let last = self.cfg.model.final_weights();
         RunDir::open(&self.cfg.out).is_ok_and(|r| {
             self.cfg.same_training(&r.config)
-                && r.model_path(last).exists()
-                && (!self.cfg.has_gaze_predictor() || r.model_path("gaze").exists())
+                && self.cfg.weights().iter().all(|w| r.model_path(w).exists())
         })
     }
 }
@@ -122,6 +125,10 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<()> {
             d
         }
     };
+    let tuned = match &a.tuned {
+        Some(p) => Some(read_json::<gazenav_train::tune::TuneResult>(p)?.chosen),
+        None => None,
+    };
     // Seed-major order, so each seed's rows finish together (a partial experiment has whole
     // paired seeds).
     let mut jobs = vec![];
@@ -144,6 +151,9 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<()> {
             cfg.preset = a.preset.clone();
             cfg.lr = gazenav_train::config::preset_lr(&cfg.preset);
             cfg.seed = seed;
+            if let Some(t) = tuned.as_ref().filter(|_| row.model.has_planner_phases()) {
+                (cfg.alpha, cfg.beta) = (t.alpha, t.beta);
+            }
             cfg.max_batches = a.max_batches;
             cfg.waypoint_spacing = a.waypoint_spacing;
             cfg.context_masks = a.context_masks.value();
@@ -245,6 +255,7 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<()> {
     )?;
     let md = markdown(&tables);
     write_atomic(&a.out.join("tables.md"), md.as_bytes())?;
+    ade_chart(&tables, &a.out)?;
     println!("{md}");
     eprintln!(
         "tables: {} ({:.0} s)",
@@ -252,6 +263,40 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<()> {
         t0.elapsed().as_secs_f64()
     );
     Ok(())
+}
+
+/// `OUT/ade.png` and `OUT/ade.svg`: one bar per entry (mean ADE over seeds, ± sd, a dot per
+/// seed), coloured by family: baselines grey, CGL blue, foveated green, Gaze2Nav red, its
+/// ablations and controls orange.
+fn ade_chart(t: &gazenav_train::experiment::Tables, out: &Path) -> anyhow::Result<()> {
+    let bars: Vec<gazenav_viz::Bar> = t
+        .rows
+        .iter()
+        .map(|r| gazenav_viz::Bar {
+            label: if r.protocol == "none" {
+                r.name.clone()
+            } else {
+                format!("{} ({})", r.name, r.protocol)
+            },
+            values: r.ade_per_seed.clone(),
+            color: match r.name.as_str() {
+                n if n.ends_with("_cgl") => (40, 90, 200),
+                n if n.ends_with("_foveated") => (40, 150, 70),
+                "gaze2nav" => (200, 40, 40),
+                "gnm" | "vint" | "vint_pooled" => (110, 110, 110),
+                _ => (230, 140, 30),
+            },
+        })
+        .collect();
+    let horizon = t.rows.first().map_or(0.0, |r| r.horizon_s);
+    gazenav_viz::bar_figure(
+        &format!("ADE at {horizon:.1} s, mean ± sd over seeds (dots: seeds)"),
+        "ADE (m)",
+        &bars,
+        &out.join("ade.png"),
+        &out.join("ade.svg"),
+    )
+    .map_err(anyhow::Error::msg)
 }
 
 fn read_json<T: serde::de::DeserializeOwned>(p: &Path) -> anyhow::Result<T> {

@@ -51,6 +51,9 @@ pub enum ModelArg {
     /// Ablation "w/o MotionReg": α = 0.
     #[value(name = "wo_motionreg")]
     WoMotionreg,
+    /// SalientMaskPred: a per-pedestrian salient scorer instead of the gaze route.
+    #[value(name = "salient_mask_pred")]
+    SalientMaskPred,
 }
 
 impl ModelArg {
@@ -69,6 +72,7 @@ impl ModelArg {
             ModelArg::WoSemantic => "wo_semantic",
             ModelArg::WoGazereg => "wo_gazereg",
             ModelArg::WoMotionreg => "wo_motionreg",
+            ModelArg::SalientMaskPred => "salient_mask_pred",
         }
     }
 }

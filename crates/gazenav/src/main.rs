@@ -12,6 +12,7 @@ mod cmd_simulate;
 mod cmd_track;
 mod cmd_train;
 mod cmd_traj;
+mod cmd_tune;
 
 /// Learning human-like robot navigation in crowds from egocentric video, eye gaze and walking
 /// trajectories.
@@ -32,12 +33,14 @@ enum Command {
     Demo(cmd_demo::DemoArgs),
     /// Summarise every recording of a dataset: duration, frames, gaze, events, gaps, intrinsics.
     Inspect(cmd_data::InspectArgs),
-    /// Train Gaze2Nav or the ViNT baseline on a GazeNav dataset.
+    /// Train Gaze2Nav, a baseline (ViNT, GNM, their CGL and foveated variants) or an ablation.
     Train(cmd_train::TrainArgs),
     /// Metrics of a trained run on its held-out recordings (teacher-forced or deployment).
     Eval(cmd_train::EvalArgs),
     /// Train and evaluate several rows over several split seeds, paired; write the tables.
     Experiment(cmd_experiment::ExperimentArgs),
+    /// Grid-search Gaze2Nav's α and β on a validation split of the training recordings.
+    Tune(cmd_tune::TuneArgs),
     /// Generate simulated recordings: crowd, ego-walker, human-like gaze, egocentric camera.
     Simulate(cmd_simulate::SimulateArgs),
     /// Eye-movement events (I-VT / I-DT) of a samples file or of every recording of a dataset.
@@ -71,6 +74,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Train(a) => cmd_train::train(a),
         Command::Eval(a) => cmd_train::eval(a),
         Command::Experiment(a) => cmd_experiment::run(a),
+        Command::Tune(a) => cmd_tune::run(a),
         Command::Simulate(a) => cmd_simulate::run(a),
         Command::Events(a) => cmd_events::run(a),
         Command::Analyze(a) => cmd_analyze::run(a),

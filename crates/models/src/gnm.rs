@@ -98,18 +98,31 @@ mod tests {
     use crate::efficientnet::trainable_params;
     use burn::tensor::TensorData;
 
+    /// Trainable parameters against the PyTorch twin (`bench/gnm_twin.py --params`, committed
+    /// as `tests/data/gnm_twin_params.json`), and the paper count by hand.
     #[test]
-    fn paper_gnm_parameter_count_and_shapes() {
+    fn parameter_counts_equal_the_pytorch_twin() {
+        let twin: serde_json::Value =
+            serde_json::from_str(include_str!("../tests/data/gnm_twin_params.json")).unwrap();
         let dev = Device::flex();
-        let p = ModelPreset::paper();
-        let m = Gnm::new(&p, &dev);
-        // MobileNetV2 features with an 18-channel stem (3,504,872 − classifier − 27·32 + 162·32)
-        // plus the MLP 1280·512+512 + 512·256+256 + 256·32+32 + 32·4+4.
+        let (tiny, paper) = (ModelPreset::tiny(), ModelPreset::paper());
+        let n = |k: &str| twin[k].as_u64().unwrap() as usize;
+        assert_eq!(trainable_params(&Gnm::new(&tiny, &dev)), n("gnm_tiny"));
+        assert_eq!(
+            trainable_params(&Gnm::with_attention(&tiny, &dev)),
+            n("gnm_tiny_cgl")
+        );
+        assert_eq!(trainable_params(&Gnm::new(&paper, &dev)), n("gnm_paper"));
+        assert_eq!(
+            trainable_params(&Gnm::with_attention(&paper, &dev)),
+            n("gnm_paper_cgl")
+        );
+        // By hand: MobileNetV2 features with an 18-channel stem (3,504,872 − classifier −
+        // 27·32 + 162·32) plus the MLP 1280·512+512 + 512·256+256 + 256·32+32 + 32·4+4.
         let features = 3_504_872 - (1280 * 1000 + 1000) + (18 - 3) * 9 * 32;
         let mlp = 1280 * 512 + 512 + 512 * 256 + 256 + 256 * 32 + 32 + 32 * 4 + 4;
-        assert_eq!(trainable_params(&m), features + mlp);
-        let with = Gnm::with_attention(&p, &dev);
-        assert_eq!(trainable_params(&with), features + mlp + 1280 + 1);
+        assert_eq!(n("gnm_paper"), features + mlp);
+        assert_eq!(n("mobilenet_v2"), 3_504_872);
     }
 
     #[test]

@@ -10,7 +10,8 @@
 //!   gaze-heatmap CNN, sinusoidal positions and MLP head;
 //! - [`gaze_predictor`], [`planner`], [`vint`]: the Gaze Predictor, the Motion Planner and the
 //!   ViNT baseline; [`losses`]: the paper's two losses and coverage-based gaze loss;
-//! - [`mobilenet`], [`gnm`]: MobileNetV2 as torchvision's, and the GNM baseline on it.
+//! - [`mobilenet`], [`gnm`]: MobileNetV2 as torchvision's, and the GNM baseline on it;
+//! - [`salient`]: SalientMaskPred, the per-pedestrian salient scorer.
 
 #![warn(missing_docs)]
 
@@ -23,6 +24,7 @@ pub mod losses;
 pub mod mobilenet;
 pub mod planner;
 pub mod preset;
+pub mod salient;
 pub mod tokens;
 pub mod torchvision;
 pub mod vint;
@@ -37,5 +39,6 @@ pub use gnm::{Gnm, GnmOutput};
 pub use mobilenet::{MobileNetV2, MobileNetV2Config};
 pub use planner::{MaskTokens, MotionPlanner, PlannerInput, PlannerOutput};
 pub use preset::ModelPreset;
+pub use salient::{SalientInput, SalientMaskPredictor, SALIENT_THRESHOLD};
 pub use tokens::FrameBatch;
 pub use vint::Vint;

@@ -75,6 +75,25 @@ pub fn pooled_gaze_target(gaze_map: Tensor<4>, grid: [usize; 2]) -> Tensor<2> {
     g / s
 }
 
+/// SalientMaskPred's loss: binary cross-entropy with logits and a positive-class weight (the
+/// authors' `BCEWithLogitsLoss(pos_weight = 3)`), averaged over the persons:
+/// `−mean[w·y·ln σ(z) + (1 − y)·ln(1 − σ(z))]`, computed as `w·y·softplus(−z) + (1−y)·softplus(z)`
+/// (stable for large |z|). `logits, labels: [P]`, labels 0/1.
+pub fn salient_loss(logits: Tensor<1>, labels: Tensor<1>, pos_weight: f64) -> LossParts {
+    let softplus = |x: Tensor<1>| {
+        // softplus(x) = max(x, 0) + ln(1 + e^(−|x|)).
+        x.clone().clamp_min(0.0) + x.abs().neg().exp().add_scalar(1.0).log()
+    };
+    let pos = softplus(logits.clone().neg()) * labels.clone().mul_scalar(pos_weight);
+    let neg = softplus(logits) * labels.neg().add_scalar(1.0);
+    let task = (pos + neg).mean();
+    LossParts {
+        total: task.clone(),
+        task,
+        kl: None,
+    }
+}
+
 /// `(1−w)·task + w·KL(target ‖ map)`.
 fn combine(task: Tensor<1>, attn: Option<(Tensor<2>, Tensor<2>)>, w: f64) -> LossParts {
     match attn {
@@ -186,5 +205,24 @@ mod tests {
             0.5,
         );
         assert!(v(l.kl.unwrap()).abs() < 1e-6);
+    }
+
+    /// BCE with pos_weight by hand: z = 0 gives ln 2 per term; a positive weighs 3×.
+    #[test]
+    fn salient_loss_by_hand() {
+        let dev = Device::flex();
+        let l = salient_loss(
+            Tensor::<1>::from_floats([0.0, 0.0], &dev),
+            Tensor::<1>::from_floats([1.0, 0.0], &dev),
+            3.0,
+        );
+        assert!((v(l.total) - 2.0 * std::f32::consts::LN_2).abs() < 1e-6);
+        // z = 2 for a negative: softplus(2) = 2.126928.
+        let l = salient_loss(
+            Tensor::<1>::from_floats([2.0], &dev),
+            Tensor::<1>::from_floats([0.0], &dev),
+            3.0,
+        );
+        assert!((v(l.total) - 2.126928).abs() < 1e-5);
     }
 }

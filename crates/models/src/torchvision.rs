@@ -1,4 +1,5 @@
-//! torchvision ↔ gazenav parameter names for [`EfficientNet`], and `.safetensors` load/save under
+//! torchvision ↔ gazenav parameter names for [`EfficientNet`] and [`MobileNetV2`], and
+//! `.safetensors` load/save under
 //! torchvision's names, so ImageNet weights exported from
 //! `torchvision.models.efficientnet_b0(weights="IMAGENET1K_V1").state_dict()` load directly
 //! (see `bench/efficientnet_export.py` and `docs/models.md`).
@@ -11,6 +12,8 @@
 //! `num_batches_tracked` counters have no Burn counterpart and are ignored on load.
 
 use crate::efficientnet::{EfficientNet, EfficientNetConfig};
+use crate::mobilenet::{MobileNetV2, MobileNetV2Config};
+use burn::module::Module;
 use burn::store::{
     ApplyResult, BurnToPyTorchAdapter, KeyRemapper, ModuleSnapshot, PyTorchToBurnAdapter,
     SafetensorsStore,
@@ -106,9 +109,77 @@ pub fn load_torchvision(
     cfg: &EfficientNetConfig,
     path: &Path,
 ) -> Result<ApplyResult, WeightsError> {
+    load_mapped(model, name_map(cfg), path)
+}
+
+/// [`load_torchvision`] for a [`MobileNetV2`] (torchvision's `mobilenet_v2` names,
+/// [`mobilenet_name_map`]).
+pub fn load_torchvision_mobilenet(
+    model: &mut MobileNetV2,
+    cfg: &MobileNetV2Config,
+    path: &Path,
+) -> Result<ApplyResult, WeightsError> {
+    load_mapped(model, mobilenet_name_map(cfg), path)
+}
+
+/// [`save_torchvision`] for a [`MobileNetV2`].
+pub fn save_torchvision_mobilenet(
+    model: &MobileNetV2,
+    cfg: &MobileNetV2Config,
+    path: &Path,
+) -> Result<(), WeightsError> {
+    save_mapped(model, mobilenet_name_map(cfg), path)
+}
+
+/// The module-level name map of a [`MobileNetV2`] built from `cfg`, `(torchvision, gazenav)`:
+///
+/// | torchvision | gazenav |
+/// |---|---|
+/// | `features.0.{0,1}` | `stem.{conv,bn}` |
+/// | `features.{i+1}.conv.0.{0,1}` (`t ≠ 1`) | `blocks.i.expand.{conv,bn}` |
+/// | `features.{i+1}.conv.1.{0,1}` (`conv.0.*` when `t = 1`) | `blocks.i.depthwise.{conv,bn}` |
+/// | `features.{i+1}.conv.2` / `conv.3` (`conv.1` / `conv.2` when `t = 1`) | `blocks.i.project.conv` / `.bn` |
+/// | `features.{n+1}.{0,1}` | `head.{conv,bn}` |
+/// | `classifier.1` | `classifier` |
+pub fn mobilenet_name_map(cfg: &MobileNetV2Config) -> Vec<(String, String)> {
+    let mut map = vec![
+        ("features.0.0".to_string(), "stem.conv".to_string()),
+        ("features.0.1".to_string(), "stem.bn".to_string()),
+    ];
+    let mut i = 0;
+    for s in &cfg.settings {
+        for _ in 0..s.repeats {
+            let (tv, gz) = (format!("features.{}.conv", i + 1), format!("blocks.{i}"));
+            // torchvision's Sequential indices shift down by one without the expansion.
+            let mut j = 0;
+            if s.expand_ratio != 1 {
+                map.push((format!("{tv}.0.0"), format!("{gz}.expand.conv")));
+                map.push((format!("{tv}.0.1"), format!("{gz}.expand.bn")));
+                j = 1;
+            }
+            map.push((format!("{tv}.{j}.0"), format!("{gz}.depthwise.conv")));
+            map.push((format!("{tv}.{j}.1"), format!("{gz}.depthwise.bn")));
+            map.push((format!("{tv}.{}", j + 1), format!("{gz}.project.conv")));
+            map.push((format!("{tv}.{}", j + 2), format!("{gz}.project.bn")));
+            i += 1;
+        }
+    }
+    map.push((format!("features.{}.0", i + 1), "head.conv".to_string()));
+    map.push((format!("features.{}.1", i + 1), "head.bn".to_string()));
+    if cfg.num_classes.is_some() {
+        map.push(("classifier.1".to_string(), "classifier".to_string()));
+    }
+    map
+}
+
+fn load_mapped<M: Module>(
+    model: &mut M,
+    map: Vec<(String, String)>,
+    path: &Path,
+) -> Result<ApplyResult, WeightsError> {
     let mut store = SafetensorsStore::from_file(path)
         .with_from_adapter(PyTorchToBurnAdapter)
-        .remap(remapper(name_map(cfg).into_iter()));
+        .remap(remapper(map.into_iter()));
     let result = model
         .load_from(&mut store)
         .map_err(|e| WeightsError::Store(e.to_string()))?;
@@ -131,9 +202,17 @@ pub fn save_torchvision(
     cfg: &EfficientNetConfig,
     path: &Path,
 ) -> Result<(), WeightsError> {
+    save_mapped(model, name_map(cfg), path)
+}
+
+fn save_mapped<M: Module>(
+    model: &M,
+    map: Vec<(String, String)>,
+    path: &Path,
+) -> Result<(), WeightsError> {
     let mut store = SafetensorsStore::from_file(path)
         .with_to_adapter(BurnToPyTorchAdapter)
-        .remap(remapper(name_map(cfg).into_iter().map(|(tv, gz)| (gz, tv))))
+        .remap(remapper(map.into_iter().map(|(tv, gz)| (gz, tv))))
         .overwrite(true);
     model
         .save_into(&mut store)
@@ -271,5 +350,44 @@ mod tests {
         assert_eq!(got, want);
         let mut back = cfg.init(&dev);
         load_torchvision(&mut back, &cfg, &path).unwrap();
+    }
+
+    /// The MobileNetV2 export has exactly torchvision's `mobilenet_v2` state-dict names and
+    /// shapes, listed in `tests/data/torchvision_mobilenet_v2.txt` by `bench/gnm_twin.py --keys`,
+    /// and loads back.
+    #[test]
+    fn mobilenet_export_matches_torchvision_names_and_shapes() {
+        let dev = Device::flex();
+        let cfg = MobileNetV2Config::v2();
+        let m = cfg.init(&dev).map(&mut Perturb);
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("mv2.safetensors");
+        save_torchvision_mobilenet(&m, &cfg, &path).unwrap();
+        let mut got: Vec<String> = safetensors_shapes(&path)
+            .unwrap()
+            .into_iter()
+            .map(|(n, s)| {
+                let d: Vec<String> = s.iter().map(std::string::ToString::to_string).collect();
+                format!("{n} {}", d.join(","))
+            })
+            .collect();
+        got.sort();
+        let mut want: Vec<String> = include_str!("../tests/data/torchvision_mobilenet_v2.txt")
+            .lines()
+            .filter(|l| !l.is_empty() && !l.contains("num_batches_tracked"))
+            .map(String::from)
+            .collect();
+        want.sort();
+        assert_eq!(got, want);
+        let mut back = cfg.init(&dev);
+        let r = load_torchvision_mobilenet(&mut back, &cfg, &path).unwrap();
+        assert!(r.unused.is_empty(), "{:?}", r.unused);
+        let flat = |m: &MobileNetV2| -> Vec<Vec<u8>> {
+            m.collect(None, None, false)
+                .into_iter()
+                .map(|t| t.to_bytes().unwrap().to_vec())
+                .collect()
+        };
+        assert_eq!(flat(&m), flat(&back));
     }
 }

@@ -77,6 +77,7 @@ fn synthetic_batch(p: &ModelPreset, dev: &Device) -> Batch {
         gaze: Tensor::<2>::random([BATCH, 2], Distribution::Uniform(0.0, 1.0), dev),
         gaze_valid: Tensor::<1>::ones([BATCH], dev),
         gaze_map: None,
+        persons: None,
         waypoints: Tensor::<3>::random([BATCH, p.future, 2], Distribution::Normal(0.0, 1.0), dev),
     }
 }

@@ -45,6 +45,7 @@ fn main() -> anyhow::Result<()> {
                 masks: false,
                 heatmaps: true,
                 gaze_map: false,
+                persons: false,
             },
             &Sources::gaze_only(src),
             0,

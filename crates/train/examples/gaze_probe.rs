@@ -233,6 +233,7 @@ fn predict(
                     masks: false,
                     heatmaps: true,
                     gaze_map: false,
+                    persons: false,
                 },
                 &Sources::gaze_only(history),
                 0,

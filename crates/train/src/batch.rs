@@ -5,7 +5,7 @@
 
 use crate::dataset::{ContextMasks, Data};
 use crate::preprocess::heatmap;
-use burn::tensor::{Device, Tensor, TensorData};
+use burn::tensor::{Device, Int, Tensor, TensorData};
 use gazenav_models::FrameBatch;
 use std::borrow::Cow;
 use std::collections::{BTreeSet, HashMap};
@@ -98,6 +98,23 @@ pub struct Needs {
     pub heatmaps: bool,
     /// The current step's recorded-gaze heatmap (CGL's target).
     pub gaze_map: bool,
+    /// Every pedestrian visible at t with its mask sequence and salient label (SalientMaskPred).
+    pub persons: bool,
+}
+
+/// The pedestrians of a batch, one row per (sample, pedestrian visible at the sample's step t),
+/// samples in order and ids ascending within a sample.
+#[derive(Debug, Clone)]
+pub struct PersonBatch {
+    /// `[P, T+1, H, W]`: each person's binary mask at every context step (empty where absent).
+    pub masks: Tensor<4>,
+    /// `[P]`: the sample each person belongs to.
+    pub owner: Tensor<1, Int>,
+    /// `[P]`: 1 where the person is in the sample's salient set (from the batch's saliency
+    /// source: recorded gaze in training).
+    pub labels: Tensor<1>,
+    /// Host copy of (sample, track id) per row.
+    pub ids: Vec<(usize, u32)>,
 }
 
 /// One batch on the device.
@@ -118,6 +135,8 @@ pub struct Batch {
     /// The current step's recorded-gaze heatmap `[B, 1, H, W]` (zeros where gaze is missing),
     /// when [`Needs::gaze_map`].
     pub gaze_map: Option<Tensor<4>>,
+    /// The pedestrians, when [`Needs::persons`] and at least one is visible.
+    pub persons: Option<PersonBatch>,
     /// Future waypoints `[B, k, 2]` (zeros for windows without).
     pub waypoints: Tensor<3>,
 }
@@ -205,6 +224,11 @@ pub fn build(
             .collect();
         Tensor::<4>::from_data(TensorData::new(v, [b, 1, h, w]), device)
     });
+    let persons = if needs.persons {
+        person_batch(data, windows, src, device)
+    } else {
+        None
+    };
     let (mut g, mut valid, mut wp) = (vec![], vec![], vec![]);
     for win in windows {
         match data.recs[win.rec].gaze_norm(win.step) {
@@ -230,6 +254,39 @@ pub fn build(
         gaze: Tensor::<2>::from_data(TensorData::new(g, [b, 2]), device),
         gaze_valid: Tensor::<1>::from_data(TensorData::new(valid, [b]), device),
         gaze_map,
+        persons,
         waypoints: Tensor::<3>::from_data(TensorData::new(wp, [b, future, 2]), device),
     }
+}
+
+/// The pedestrians visible at each window's step t (None when there are none).
+fn person_batch(
+    data: &Data,
+    windows: &[Window],
+    src: &Sources<'_, '_>,
+    device: &Device,
+) -> Option<PersonBatch> {
+    let [h, w] = data.input;
+    let steps = data.past + 1;
+    let (mut masks, mut owner, mut labels, mut ids) = (vec![], vec![], vec![], vec![]);
+    for (i, win) in windows.iter().enumerate() {
+        let rec = &data.recs[win.rec];
+        let salient = (src.saliency)(win.rec, win.step).0;
+        for &id in &rec.visible[win.step] {
+            let one = BTreeSet::from([id]);
+            for s in data.context(win.step) {
+                masks.extend(rec.set_mask(s, &one, h * w));
+            }
+            owner.push(i as i64);
+            labels.push(f32::from(u8::from(salient.contains(&id))));
+            ids.push((i, id));
+        }
+    }
+    let p = ids.len();
+    (p > 0).then(|| PersonBatch {
+        masks: Tensor::<4>::from_data(TensorData::new(masks, [p, steps, h, w]), device),
+        owner: Tensor::<1, Int>::from_ints(owner.as_slice(), device),
+        labels: Tensor::<1>::from_data(TensorData::new(labels, [p]), device),
+        ids,
+    })
 }

@@ -26,6 +26,11 @@ pub enum ModelKind {
     /// The GNM baseline: MobileNetV2 over the context frames stacked along channels
     /// ([`gazenav_models::Gnm`]).
     Gnm,
+    /// The paper's SalientMaskPred: a per-pedestrian salient scorer
+    /// ([`gazenav_models::SalientMaskPredictor`]) instead of Gaze Predictor + Semantic Saliency
+    /// Matching, feeding the Motion Planner its predicted set (no gaze at test time; the planner
+    /// trains as Gaze2Nav's on recorded-gaze masks, with β = 0: there is no `A_gaze`).
+    SalientMaskPred,
 }
 
 impl ModelKind {
@@ -36,13 +41,20 @@ impl ModelKind {
             ModelKind::Vint => "vint",
             ModelKind::VintPooled => "vint_pooled",
             ModelKind::Gnm => "gnm",
+            ModelKind::SalientMaskPred => "salient_mask_pred",
         }
+    }
+
+    /// Whether the model is Gaze2Nav's planner with a salient-set route (Gaze2Nav itself or
+    /// SalientMaskPred): trained in phases, its planner on saliency masks.
+    pub fn has_planner_phases(self) -> bool {
+        matches!(self, ModelKind::Gaze2nav | ModelKind::SalientMaskPred)
     }
 
     /// The weights file a finished run of this model has last (`model/<name>.bpk`).
     pub fn final_weights(self) -> &'static str {
         match self {
-            ModelKind::Gaze2nav => "planner",
+            ModelKind::Gaze2nav | ModelKind::SalientMaskPred => "planner",
             ModelKind::Vint | ModelKind::VintPooled => "vint",
             ModelKind::Gnm => "gnm",
         }
@@ -327,6 +339,18 @@ impl TrainConfig {
             context_masks: self.context_masks,
             gaze_maps: self.planner_masks == PlannerMasks::GazeHeatmap,
         }
+    }
+
+    /// The weights a finished run has (`model/<name>.bpk`).
+    pub fn weights(&self) -> Vec<&'static str> {
+        let mut w = vec![self.model.final_weights()];
+        if self.has_gaze_predictor() {
+            w.push("gaze");
+        }
+        if self.model == ModelKind::SalientMaskPred {
+            w.push("salient");
+        }
+        w
     }
 
     /// Whether the run has a Gaze Predictor (`model/gaze.bpk`): Gaze2Nav, and foveated

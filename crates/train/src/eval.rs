@@ -28,7 +28,9 @@ use crate::tasks::{gaze_input, moment_of, planner_input, saliency_of};
 use burn::module::Module;
 use burn::tensor::{Device, Tensor};
 use gazenav_data::Scenario;
-use gazenav_models::{GazePredictor, Gnm, ModelPreset, MotionPlanner, Vint};
+use gazenav_models::{
+    GazePredictor, Gnm, ModelPreset, MotionPlanner, SalientMaskPredictor, Vint, SALIENT_THRESHOLD,
+};
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
@@ -288,6 +290,36 @@ pub fn evaluate_with(
                 fovea_source,
             )
         }
+        ModelKind::SalientMaskPred => {
+            let sc = load_module(&run, "salient", SalientMaskPredictor::new(&p, &dev))?.valid();
+            let m = load_module(&run, "planner", MotionPlanner::new(&p, &dev))?.valid();
+            let sets = predict_salient_sets(&d, &sc, &dev);
+            let len = d.input[0] * d.input[1];
+            let mut predicted = vec![];
+            for (r, rec) in d.recs.iter().enumerate() {
+                gaze.add_sets(rec, &sets[r]);
+                let mk: Vec<Vec<f32>> = sets[r]
+                    .iter()
+                    .enumerate()
+                    .map(|(s, set)| rec.set_mask(s, set, len))
+                    .collect();
+                predicted.push(mk);
+            }
+            let sal = |r: usize, t: usize| -> (&BTreeSet<u32>, &[f32]) {
+                (&sets[r][t], predicted[r][t].as_slice())
+            };
+            let src = Sources {
+                gaze: &|_, _| None,
+                saliency: &sal,
+                moment: &same_moment,
+            };
+            (
+                plan(&d, &wins, &p, &dev, (&src, true), |b| {
+                    m.forward(&planner_input(b)).waypoints
+                }),
+                "predicted",
+            )
+        }
         ModelKind::Gaze2nav => {
             let g = load_module(&run, "gaze", GazePredictor::new(&p, &dev))?.valid();
             let m = load_module(&run, "planner", MotionPlanner::new(&p, &dev))?.valid();
@@ -380,8 +412,8 @@ pub fn evaluate_with(
     // Gaze scores where the run predicts gaze; saliency F1 where it also selects pedestrians
     // (not "w/o Semantic", whose stream is the heatmap, nor the foveated baselines).
     let has_gaze = cfg.model == ModelKind::Gaze2nav || !gaze.pred.is_empty();
-    let has_sets =
-        cfg.model == ModelKind::Gaze2nav && cfg.planner_masks != PlannerMasks::GazeHeatmap;
+    let has_sets = cfg.model == ModelKind::SalientMaskPred
+        || (cfg.model == ModelKind::Gaze2nav && cfg.planner_masks != PlannerMasks::GazeHeatmap);
     let paper_units = PaperUnits {
         ade_mse: mse / n,
         fde: f / n,
@@ -427,6 +459,13 @@ impl GazeScores {
         ghat: &[Option<[f64; 2]>],
         ids: &[BTreeSet<u32>],
     ) {
+        self.add_sets(rec, ids);
+        self.add_gaze(rec, ghat);
+    }
+
+    /// One recording's predicted salient ids against its recorded ones (micro F1 per step, and
+    /// the authors' set-level F1).
+    fn add_sets(&mut self, rec: &crate::dataset::RecData, ids: &[BTreeSet<u32>]) {
         let (mut ever_p, mut ever_r) = (BTreeSet::new(), BTreeSet::new());
         for (s, id) in ids.iter().enumerate() {
             self.f1.add(id, &rec.salient[s]);
@@ -434,11 +473,6 @@ impl GazeScores {
             if !rec.visible[s].is_empty() {
                 ever_p.extend(id.intersection(&rec.visible[s]));
                 ever_r.extend(rec.salient[s].intersection(&rec.visible[s]));
-            }
-            if let (Some(a), Some(b)) = (ghat[s], rec.gaze_norm(s)) {
-                self.pred.push(a);
-                self.truth.push(b);
-                self.px += gaze_mae(&[a], &[b], rec.camera.0 as f64, rec.camera.1 as f64).px;
             }
         }
         self.set_f1.add_trajectory(&ever_p, &ever_r);
@@ -482,12 +516,63 @@ fn plan(
         masks,
         heatmaps: false,
         gaze_map: false,
+        persons: false,
     };
     let mut out = vec![];
     for c in wins.chunks(EVAL_BATCH) {
         out.extend(to_p2(f(&build(d, c, needs, src, p.future, dev))));
     }
     out
+}
+
+/// SalientMaskPred's salient set per recording and step: the pedestrians visible at t whose
+/// σ(logit) exceeds [`SALIENT_THRESHOLD`] (empty where the context is incomplete).
+fn predict_salient_sets(
+    d: &Data,
+    sc: &SalientMaskPredictor,
+    dev: &Device,
+) -> Vec<Vec<BTreeSet<u32>>> {
+    let mut sets: Vec<Vec<BTreeSet<u32>>> = d
+        .recs
+        .iter()
+        .map(|r| vec![BTreeSet::new(); r.steps.len()])
+        .collect();
+    let wins: Vec<Window> = d
+        .recs
+        .iter()
+        .enumerate()
+        .flat_map(|(r, rec)| {
+            rec.gaze_windows(d.past, d.config.samples.context_spacing)
+                .into_iter()
+                .filter(move |&s| !rec.visible[s].is_empty())
+                .map(move |s| Window {
+                    rec: r,
+                    step: s,
+                    future: None,
+                })
+        })
+        .collect();
+    let needs = crate::batch::Needs {
+        persons: true,
+        ..Default::default()
+    };
+    let no_gaze = |_: usize, _: usize| None;
+    for c in wins.chunks(EVAL_BATCH) {
+        let b = build(d, c, needs, &Sources::gaze_only(&no_gaze), 0, dev);
+        let Some(persons) = &b.persons else { continue };
+        let prob = burn::tensor::activation::sigmoid(sc.forward(&crate::tasks::salient_input(&b)))
+            .into_data()
+            .convert::<f32>()
+            .try_to_vec::<f32>()
+            .map_err(|e| format!("{e:?}"))
+            .expect("f32 tensor");
+        for (&(i, id), pr) in persons.ids.iter().zip(prob) {
+            if f64::from(pr) > SALIENT_THRESHOLD {
+                sets[c[i].rec][c[i].step].insert(id);
+            }
+        }
+    }
+    sets
 }
 
 /// ĝ per recording and step (None where the predictor cannot run).
@@ -508,6 +593,7 @@ fn predict_gaze(
         masks: false,
         heatmaps: true,
         gaze_map: false,
+        persons: false,
     };
     let run = |wins: &[Window], pred: &Vec<Vec<Option<[f64; 2]>>>| -> Vec<[f64; 2]> {
         let recorded = |r: usize, s: usize| d.recs[r].gaze_norm(s);

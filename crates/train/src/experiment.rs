@@ -47,7 +47,7 @@ pub struct RowSpec {
 
 /// The rows `gazenav experiment` knows: the paper's Tables 2–4 (GNM, GNM+CGL, GNM+Foveated, ViNT,
 /// ViNT+CGL, ViNT+Foveated, Gaze2Nav and the ablations) and gazenav's controls.
-pub const ROW_NAMES: [&str; 13] = [
+pub const ROW_NAMES: [&str; 14] = [
     "gnm",
     "gnm_cgl",
     "gnm_foveated",
@@ -59,6 +59,7 @@ pub const ROW_NAMES: [&str; 13] = [
     "wo_semantic",
     "wo_gazereg",
     "wo_motionreg",
+    "salient_mask_pred",
     "gaze2nav_shuffled",
     "vint_pooled",
 ];
@@ -78,7 +79,7 @@ pub fn row_spec(name: &str) -> Option<RowSpec> {
         evals: evals.clone(),
     };
     use GazeMethod::{Cgl, Foveated, None as NoGaze};
-    use ModelKind::{Gaze2nav, Gnm, Vint, VintPooled};
+    use ModelKind::{Gaze2nav, Gnm, SalientMaskPred, Vint, VintPooled};
     Some(match name {
         "gnm" => row("gnm", Gnm, NoGaze, &no_gaze),
         "gnm_cgl" => row("gnm_cgl", Gnm, Cgl, &no_gaze),
@@ -99,6 +100,11 @@ pub fn row_spec(name: &str) -> Option<RowSpec> {
         "wo_motionreg" => RowSpec {
             alpha: Some(0.0),
             ..row("wo_motionreg", Gaze2nav, NoGaze, &both)
+        },
+        // No gaze at test time: one entry, its own predicted sets.
+        "salient_mask_pred" => RowSpec {
+            beta: Some(0.0),
+            ..row("salient_mask_pred", SalientMaskPred, NoGaze, &no_gaze)
         },
         "gaze2nav_shuffled" => RowSpec {
             planner_masks: PlannerMasks::Shuffled,
@@ -138,9 +144,10 @@ impl RowSpec {
         if let Some(b) = self.beta {
             cfg.beta = b;
         }
-        cfg.epochs = match self.model {
-            ModelKind::Gaze2nav => epochs.div_ceil(2),
-            _ => epochs,
+        cfg.epochs = if self.model.has_planner_phases() {
+            epochs.div_ceil(2)
+        } else {
+            epochs
         };
         cfg.gaze_epochs = (self.gaze_method == GazeMethod::Foveated).then(|| epochs.div_ceil(2));
     }
@@ -722,5 +729,8 @@ mod tests {
             ["gaze_epochs", "gaze_method"]
         );
         assert_eq!(changed("gnm", "vint"), ["model"]);
+        // SalientMaskPred: another salient-set route, and no A_gaze for β.
+        assert_eq!(changed("salient_mask_pred", "gaze2nav"), ["beta", "model"]);
+        assert_eq!(changed("salient_mask_pred", "wo_gazereg"), ["model"]);
     }
 }

@@ -7,13 +7,15 @@
 //!   training, evaluation and deployment); [`dataset`], [`batch`]: recordings in memory (frames
 //!   decoded once, resized, cached) and batches that carry each distinct frame once;
 //! - [`trainer`]: these models on the workspace's training engine ([`gazenav_engine`]):
-//!   [`trainer::WindowTask`], batches of consecutive windows; [`tasks`]: ViNT, Motion Planner
-//!   and Gaze Predictor tasks;
+//!   [`trainer::WindowTask`], batches of consecutive windows; [`tasks`]: ViNT, GNM, Motion
+//!   Planner and Gaze Predictor tasks (and the CGL baselines);
 //! - [`config`]: what a run is ([`TrainConfig`]); [`rundir`]: where it lives ([`RunDir`]);
-//!   [`run`]: how it is trained (`train`: Gaze2Nav's alternating schedule, ViNT);
+//!   [`run`]: how it is trained (`train`: Gaze2Nav's alternating schedule, ViNT, GNM);
 //! - [`eval`]: `evaluate` in teacher-forced and deployment modes, and [`deploy`]: the real-time
 //!   pipeline — both read a run folder without going through training code;
-//! - [`experiment`]: paired experiments over split seeds and their tables.
+//! - [`experiment`]: paired experiments over split seeds and their tables (the paper's rows
+//!   and ablations); [`tune`]: the α/β grid search on a validation split of the training
+//!   recordings.
 
 #![warn(missing_docs)]
 
@@ -31,6 +33,7 @@ pub mod rundir;
 pub mod saliency;
 pub mod tasks;
 pub mod trainer;
+pub mod tune;
 
 pub use config::{GazeMethod, ModelKind, PlannerMasks, TrainConfig};
 pub use error::TrainError;

@@ -32,7 +32,7 @@ use crate::config::{GazeMethod, ModelKind, PlannerMasks, Split, TrainConfig};
 use crate::dataset::load;
 use crate::error::{Result, TrainError};
 use crate::rundir::{device_of, read_log, windows, RunDir};
-use crate::tasks::{GazeTask, GnmTask, PlannerTask, VintTask};
+use crate::tasks::{GazeTask, GnmTask, PlannerTask, SalientTask, VintTask, SALIENT_POS_WEIGHT};
 use crate::trainer::fit;
 use burn::module::Module;
 use burn::tensor::Device;
@@ -41,7 +41,7 @@ use gazenav_data::write_atomic;
 use gazenav_engine::{
     init_seed, load_model, save_model_atomic, EpochLog, FitConfig, Progress, ScheduleSpan,
 };
-use gazenav_models::{GazePredictor, Gnm, MotionPlanner, Vint};
+use gazenav_models::{GazePredictor, Gnm, MotionPlanner, SalientMaskPredictor, Vint};
 use std::path::{Path, PathBuf};
 
 /// Seeds the device and builds a module (initialisation depends on seed and phase only).
@@ -175,7 +175,7 @@ pub fn train(cfg: &TrainConfig, resume: bool, progress: &mut dyn Progress) -> Re
             save_model_atomic(&m, &run.model_path("vint"))?;
             append_log(out, &st.history)?;
         }
-        ModelKind::Gaze2nav => {
+        ModelKind::Gaze2nav | ModelKind::SalientMaskPred => {
             // Every phase reads its inputs back from the saved files, so an uninterrupted run and
             // a resumed one start each phase from identical modules (an in-memory clone would
             // share Burn's training flags with the frozen partner made from it).
@@ -223,9 +223,29 @@ pub fn train(cfg: &TrainConfig, resume: bool, progress: &mut dyn Progress) -> Re
                 save_model_atomic(&m, &p0)?;
                 append_log(out, &st.history)?;
             }
+            // Phase 1 of SalientMaskPred: the salient scorer, on the windows where someone is
+            // visible (the others have nothing to score).
+            let ps = run.model_path("salient");
+            if cfg.model == ModelKind::SalientMaskPred && !(resume && ps.exists()) {
+                let scored: Vec<crate::batch::Window> = train_w
+                    .iter()
+                    .filter(|w| !data.recs[w.rec].visible[w.step].is_empty())
+                    .cloned()
+                    .collect();
+                let task = SalientTask {
+                    pos_weight: SALIENT_POS_WEIGHT,
+                    future: p.future,
+                };
+                let m = init(&dev, cfg.seed, 1, |d| SalientMaskPredictor::new(&p, d));
+                let (m, st) = fit(
+                    &task, m, &data, &scored, &fc, bt, 1, "salient", &ckpt, resume, &dev, progress,
+                )?;
+                save_model_atomic(&m, &ps)?;
+                append_log(out, &st.history)?;
+            }
             // Phase 1: gaze predictor, α against the frozen phase-0 planner.
             let pg = run.model_path("gaze");
-            if !(resume && pg.exists()) {
+            if cfg.model == ModelKind::Gaze2nav && !(resume && pg.exists()) {
                 let task = GazeTask {
                     alpha: cfg.alpha,
                     partner: Some(fresh_planner(&p0)?.freeze()),
@@ -243,7 +263,7 @@ pub fn train(cfg: &TrainConfig, resume: bool, progress: &mut dyn Progress) -> Re
             let pp = run.model_path("planner");
             if !(resume && pp.exists()) {
                 let planner0 = fresh_planner(&p0)?;
-                let partner = if cfg.beta > 0.0 {
+                let partner = if cfg.beta > 0.0 && cfg.model == ModelKind::Gaze2nav {
                     Some(load_model(GazePredictor::new(&p, &dev), &pg)?.freeze())
                 } else {
                     None
@@ -343,6 +363,9 @@ fn check(cfg: &TrainConfig) -> Result<()> {
         && cfg.context_masks != crate::dataset::ContextMasks::PerStep
     {
         return bad("gaze-heatmap planner masks need per-step context masks".into());
+    }
+    if cfg.model == ModelKind::SalientMaskPred && cfg.beta != 0.0 {
+        return bad("salient_mask_pred has no Gaze Predictor to align with: set beta to 0".into());
     }
     if !(0.0..=1.0).contains(&cfg.cgl_weight) || cfg.fovea_sigma_deg <= 0.0 {
         return bad("cgl_weight must be in [0, 1] and fovea_sigma_deg positive".into());

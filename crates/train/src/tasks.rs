@@ -9,8 +9,13 @@ use crate::config::PlannerMasks;
 use crate::dataset::Data;
 use crate::trainer::WindowTask;
 use burn::tensor::Device;
-use gazenav_models::losses::{gaze_loss, planner_loss, pooled_gaze_target, LossParts};
-use gazenav_models::{GazeInput, GazePredictor, Gnm, MotionPlanner, PlannerInput, Vint};
+use gazenav_models::losses::{
+    gaze_loss, planner_loss, pooled_gaze_target, salient_loss, LossParts,
+};
+use gazenav_models::{
+    GazeInput, GazePredictor, Gnm, MotionPlanner, PlannerInput, SalientInput, SalientMaskPredictor,
+    Vint,
+};
 use std::collections::BTreeSet;
 
 fn batch_recorded(
@@ -143,6 +148,7 @@ impl WindowTask for PlannerTask {
             masks: self.masks.is_some(),
             heatmaps: self.partner.is_some() && self.beta > 0.0,
             gaze_map: self.cgl > 0.0,
+            persons: false,
         }
     }
     fn loss(&self, m: &MotionPlanner, b: &Batch) -> LossParts {
@@ -190,6 +196,7 @@ impl WindowTask for GnmTask {
     fn needs(&self) -> Needs {
         Needs {
             gaze_map: self.cgl > 0.0,
+            persons: false,
             ..Needs::default()
         }
     }
@@ -203,6 +210,51 @@ impl WindowTask for GnmTask {
             )
         });
         planner_loss(out.waypoints, b.waypoints.clone(), attn, self.cgl)
+    }
+    fn batch(&self, data: &Data, w: &[Window], device: &Device) -> Batch {
+        batch_recorded(data, w, self.needs(), self.future, device)
+    }
+}
+
+/// The authors' positive-class weight of SalientMaskPred's BCE (`pos_weight = 3`).
+pub const SALIENT_POS_WEIGHT: f64 = 3.0;
+
+/// SalientMaskPred's scorer: BCE with logits ([`salient_loss`]) on whether each pedestrian
+/// visible at t is in the recorded-gaze salient set. Train it on windows with at least one
+/// visible pedestrian.
+pub struct SalientTask {
+    /// Positive-class weight ([`SALIENT_POS_WEIGHT`]).
+    pub pos_weight: f64,
+    /// Waypoints per sample (carried by the batch, unused by the loss).
+    pub future: usize,
+}
+
+/// The scorer's input from a batch with persons.
+pub fn salient_input(b: &Batch) -> SalientInput {
+    let p = b.persons.as_ref().expect("batch with persons");
+    SalientInput {
+        frames: b.frames.clone(),
+        person_masks: p.masks.clone(),
+        owner: p.owner.clone(),
+    }
+}
+
+impl WindowTask for SalientTask {
+    type Model = SalientMaskPredictor;
+    fn needs(&self) -> Needs {
+        Needs {
+            persons: true,
+            ..Needs::default()
+        }
+    }
+    fn loss(&self, m: &SalientMaskPredictor, b: &Batch) -> LossParts {
+        let labels = b
+            .persons
+            .as_ref()
+            .expect("batch with persons")
+            .labels
+            .clone();
+        salient_loss(m.forward(&salient_input(b)), labels, self.pos_weight)
     }
     fn batch(&self, data: &Data, w: &[Window], device: &Device) -> Batch {
         batch_recorded(data, w, self.needs(), self.future, device)
@@ -228,6 +280,7 @@ impl WindowTask for GazeTask {
             masks: self.partner.is_some() && self.alpha > 0.0,
             heatmaps: true,
             gaze_map: false,
+            persons: false,
         }
     }
     fn loss(&self, m: &GazePredictor, b: &Batch) -> LossParts {

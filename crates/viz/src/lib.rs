@@ -1,4 +1,5 @@
-//! gazenav viz stage: violin plots for the gaze–motion coupling figure (GazeNav Fig. 4).
+//! gazenav viz stage: violin plots for the gaze–motion coupling figure (GazeNav Fig. 4), and
+//! bar charts with error bars for the experiment tables ([`bars`]).
 //!
 //! plotters has no violin series, so each violin is drawn as a polygon of its Gaussian kernel
 //! density estimate (Silverman's bandwidth), mirrored about the group's position, with every data
@@ -7,7 +8,10 @@
 //! font backend needs fontconfig and freetype at build and run time, and an embedded font makes
 //! the PNGs byte-identical across machines.
 
+pub mod bars;
 pub mod kde;
+
+pub use bars::{bar_figure, Bar};
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
