@@ -511,6 +511,48 @@ impl Recording {
         Ok(out)
     }
 
+    /// IMU samples (empty if the recording has none): gyroscope (deg/s), accelerometer (g) and
+    /// orientation quaternion, in the IMU's axes (Neon's convention, docs/format.md).
+    pub fn imu(&self) -> Result<Vec<ImuSample>> {
+        let path = self.path(files::IMU);
+        let Some(lines) = csv_lines(&path, IMU_HEADER)? else {
+            return Ok(vec![]);
+        };
+        let mut order = MonotonicCheck::default();
+        let mut out = Vec::new();
+        const NAMES: [&str; 10] = [
+            "gyro_x_dps",
+            "gyro_y_dps",
+            "gyro_z_dps",
+            "acc_x_g",
+            "acc_y_g",
+            "acc_z_g",
+            "qw",
+            "qx",
+            "qy",
+            "qz",
+        ];
+        for l in lines {
+            let (n, l) = l?;
+            let p = split(&path, n, &l, 11)?;
+            let t_ns = field(&path, n, "t_ns", p[0])?;
+            order
+                .check(t_ns)
+                .map_err(|m| DataError::line(&path, n, m.to_string()))?;
+            let mut v = [0f32; 10];
+            for (k, name) in NAMES.iter().enumerate() {
+                v[k] = finite(&path, n, name, field(&path, n, name, p[k + 1])?)? as f32;
+            }
+            out.push(ImuSample {
+                t_ns,
+                gyro_dps: [v[0], v[1], v[2]],
+                acc_g: [v[3], v[4], v[5]],
+                quat_wxyz: [v[6], v[7], v[8], v[9]],
+            });
+        }
+        Ok(out)
+    }
+
     /// Eye events (empty if none were stored).
     pub fn events(&self) -> Result<Vec<EyeEvent>> {
         let path = self.path(files::EVENTS);
@@ -525,6 +567,8 @@ impl Recording {
                 "fixation" => EventKind::Fixation,
                 "saccade" => EventKind::Saccade,
                 "blink" => EventKind::Blink,
+                "pursuit" => EventKind::Pursuit,
+                "pso" => EventKind::Pso,
                 other => {
                     return Err(DataError::line(
                         &path,

@@ -187,6 +187,10 @@ pub enum EventKind {
     Saccade,
     /// Eyelid closure.
     Blink,
+    /// Smooth pursuit: the eye follows a moving target (slow, sustained movement).
+    Pursuit,
+    /// Post-saccadic oscillation: the wobble of the eye right after a saccade.
+    Pso,
 }
 
 impl EventKind {
@@ -196,11 +200,13 @@ impl EventKind {
             EventKind::Fixation => "fixation",
             EventKind::Saccade => "saccade",
             EventKind::Blink => "blink",
+            EventKind::Pursuit => "pursuit",
+            EventKind::Pso => "pso",
         }
     }
 }
 
-/// A fixation, saccade or blink interval.
+/// A fixation, saccade, blink, pursuit or PSO interval.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EyeEvent {
     /// Kind of event.

@@ -14,7 +14,9 @@
 pub mod angles;
 pub mod coupling;
 pub mod detect;
+pub mod eval;
 pub mod headmotion;
+pub mod imu;
 pub mod output;
 pub mod report;
 pub mod saliency;
@@ -26,8 +28,9 @@ pub mod view;
 
 pub use angles::{Angles, Projection};
 pub use detect::{
-    detect, detect_file, estimate_noise, estimate_noise_flow, label_samples, Detector,
-    EventBuilder, Label, Labelled, Method, Noise, Params, Threshold,
+    detect, detect_file, estimate_noise, estimate_noise_flow, label_samples, label_samples_head,
+    Detector, EventBuilder, Label, Labelled, Method, Noise, Params, PursuitParams, RemodnavParams,
+    Threshold,
 };
 pub use headmotion::SceneFlow;
 pub use samples::{read_camera, Sample, SampleReader};

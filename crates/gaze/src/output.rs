@@ -30,8 +30,8 @@ pub fn write_atomic(
 pub struct Summary {
     /// Samples labelled.
     pub samples: usize,
-    /// Samples per label: fixation, saccade, blink, other.
-    pub per_label: [usize; 4],
+    /// Samples per label: fixation, saccade, blink, other, pursuit, PSO.
+    pub per_label: [usize; 6],
     /// The fixations, saccades and blinks found, in order of start.
     pub events: Vec<EyeEvent>,
     /// Velocity noise behind an adaptive threshold.
@@ -51,6 +51,8 @@ fn slot(l: Label) -> usize {
         Label::Saccade => 1,
         Label::Blink => 2,
         Label::Other => 3,
+        Label::Pursuit => 4,
+        Label::Pso => 5,
     }
 }
 
@@ -58,7 +60,7 @@ fn slot(l: Label) -> usize {
 /// threshold) and writes `t_ns,label`, one row per input sample.
 pub fn label_file(samples: &Path, out: &Path, proj: Projection, params: Params) -> Result<Summary> {
     let mut result: Option<Result<(Vec<EyeEvent>, Option<Noise>)>> = None;
-    let mut per_label = [0usize; 4];
+    let mut per_label = [0usize; 6];
     let mut n = 0;
     write_atomic(out, |w| {
         writeln!(w, "t_ns,label")?;
@@ -100,12 +102,12 @@ pub fn detect_recording_flow(
     let proj = Projection::Camera(rec.meta.camera.clone());
     let ok = || samples.iter().map(|s| Ok::<_, DataError>(*s));
     let noise = match params.threshold {
-        Threshold::Adaptive { .. } if params.method == Method::Ivt => {
+        Threshold::Adaptive { .. } if params.method.resolve(&proj) == Method::Ivt => {
             estimate_noise_flow(ok(), &proj, &params, flow.as_ref())?
         }
         _ => None,
     };
-    let mut per_label = [0usize; 4];
+    let mut per_label = [0usize; 6];
     let mut det = Detector::new(params, proj, noise);
     if let Some(f) = flow {
         det = det.with_flow(f);

@@ -10,7 +10,7 @@ use std::path::Path;
 const W: u32 = 160;
 const H: u32 = 120;
 
-/// 4 s of walking along +x at `speed`; gaze alternates 300 ms on a pedestrian box, 30 ms saccade,
+/// 4 s of walking along +x at `speed`; gaze alternates 300 ms on a pedestrian box, 80 ms saccade,
 /// 300 ms off it; one pedestrian 2 m ahead, 0.5 m to the left, walking +x and drifting left.
 fn write_recording(ds: &Path, id: &str, scenario: Scenario, speed: f64) {
     let cam = Camera::pinhole_fov(W, H, 90.0, 73.74);
@@ -64,16 +64,18 @@ fn write_recording(ds: &Path, id: &str, scenario: Scenario, speed: f64) {
     let (on, off) = ((80.0, 60.0), (20.0, 100.0));
     let mut t = 0;
     while t <= dur_ns {
-        let phase = (t / 1_000_000) % 660;
+        // 80 ms saccades: the 72 px (40°) shift then peaks near 500 °/s, on the main sequence;
+        // a 30 ms one (1350 °/s) would exceed the adaptive detector's 1000 °/s artefact limit.
+        let phase = (t / 1_000_000) % 760;
         let p = match phase {
             0..300 => on,
-            300..330 => {
-                let a = (phase - 300) as f64 / 30.0;
+            300..380 => {
+                let a = (phase - 300) as f64 / 80.0;
                 (on.0 + a * (off.0 - on.0), on.1 + a * (off.1 - on.1))
             }
-            330..630 => off,
+            380..680 => off,
             _ => {
-                let a = (phase - 630) as f64 / 30.0;
+                let a = (phase - 680) as f64 / 80.0;
                 (off.0 + a * (on.0 - off.0), off.1 + a * (on.1 - off.1))
             }
         };
@@ -112,9 +114,9 @@ fn analyze_writes_table1_coupling_and_plots() {
         "{f:?}"
     );
     assert_eq!(f.people_mean, 1.0);
-    // Half the fixations are on the pedestrian; 2 saccades per 660 ms cycle ≈ 3.0 Hz.
+    // Half the fixations are on the pedestrian; 2 saccades per 760 ms cycle ≈ 2.6 Hz.
     assert!((f.on_people_pct - 50.0).abs() < 15.0, "{f:?}");
-    assert!((f.saccade_hz - 2.0 / 0.66).abs() < 0.6, "{f:?}");
+    assert!((f.saccade_hz - 2.0 / 0.76).abs() < 0.6, "{f:?}");
     assert!(f.dispersion_px > 0.0 && f.dispersion_px < 40.0, "{f:?}");
     let total = &r.rows[3];
     assert!((total.time_min - 0.2).abs() < 1e-3);

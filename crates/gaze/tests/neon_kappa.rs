@@ -1,8 +1,6 @@
 //! Agreement with Neon's own fixation detector on the real demo recording.
 
-use gazenav_gaze::{
-    detect_file, read_camera, stats::cohen_kappa, Label, Method, Params, Projection,
-};
+use gazenav_gaze::{read_camera, stats::cohen_kappa, Label, Method, Params, Projection};
 use std::path::PathBuf;
 
 /// `shared/data/gaze/neon_demo_recording_csv` (`GAZENAV_SHARED_DATA` honoured).
@@ -21,6 +19,10 @@ fn neon_reference(dir: &std::path::Path) -> Vec<bool> {
 }
 
 fn kappa(method: Method, dispersion_deg: f64) -> f64 {
+    kappa_head(method, dispersion_deg, false)
+}
+
+fn kappa_head(method: Method, dispersion_deg: f64, head: bool) -> f64 {
     let dir = neon_demo();
     let cam = read_camera(dir.join("scene_camera.json")).unwrap();
     let mut ours = vec![];
@@ -29,14 +31,15 @@ fn kappa(method: Method, dispersion_deg: f64) -> f64 {
         dispersion_threshold_deg: dispersion_deg,
         ..Params::default()
     };
-    let (events, noise) = detect_file(
-        &dir.join("gaze.csv"),
-        Projection::Camera(cam),
-        params,
-        |l| ours.push(l.label == Label::Fixation),
-    )
-    .unwrap();
-    eprintln!("noise {noise:?}");
+    let samples: Vec<gazenav_gaze::Sample> = gazenav_gaze::SampleReader::open(dir.join("gaze.csv"))
+        .unwrap()
+        .map(|s| s.unwrap())
+        .collect();
+    let imu = gazenav_gaze::imu::read_imu_csv(&dir.join("imu.csv")).unwrap();
+    let head_rot = head.then(|| gazenav_gaze::imu::HeadRotation::from_neon_imu(&imu).unwrap());
+    let (labels, events) =
+        gazenav_gaze::label_samples_head(&samples, Projection::Camera(cam), params, head_rot);
+    ours.extend(labels.iter().map(|l| *l == Label::Fixation));
     let reference = neon_reference(&dir);
     assert_eq!(ours.len(), reference.len());
     let k = cohen_kappa(&ours, &reference);
@@ -48,8 +51,19 @@ fn kappa(method: Method, dispersion_deg: f64) -> f64 {
         .iter()
         .filter(|e| e.kind == gazenav_data::EventKind::Saccade)
         .count();
-    eprintln!("{method:?} (I-DT dispersion {dispersion_deg}°): kappa {k:.3}, {nfix} fixations, {nsac} saccades (Neon: 23, 22)");
+    eprintln!("{method:?} head {head} (I-DT dispersion {dispersion_deg}°): kappa {k:.3}, {nfix} fixations, {nsac} saccades (Neon: 23, 22)");
     k
+}
+
+/// The default detector resolves to the adaptive I-VT for a scene camera (≥ 0.70). REMoDNaV's
+/// figures, with and without the head's rotation from the IMU, are printed for docs/gaze.md.
+#[test]
+fn default_detector_agrees_with_neon_fixations() {
+    let k = kappa(Method::Auto, 1.0);
+    assert!(k >= 0.70, "default detector kappa {k}");
+    let k0 = kappa_head(Method::Remodnav, 1.0, false);
+    let k1 = kappa_head(Method::Remodnav, 1.0, true);
+    assert!(k0.is_finite() && k1.is_finite());
 }
 
 #[test]

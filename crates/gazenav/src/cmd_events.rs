@@ -22,8 +22,9 @@ pub struct EventsArgs {
     /// Constant degrees per pixel (screen-based trackers) instead of a camera.
     #[arg(long)]
     pub deg_per_px: Option<f64>,
-    /// Detector: ivt (default) or idt.
-    #[arg(long, default_value = "ivt")]
+    /// Detector: auto (default: remodnav with --deg-per-px, ivt with a camera), remodnav
+    /// (adaptive thresholds with PSO and smooth pursuit), ivt or idt.
+    #[arg(long, default_value = "auto")]
     pub method: String,
     /// I-VT: a fixed velocity threshold in deg/s instead of the adaptive (Engbert–Kliegl) one.
     #[arg(long)]
@@ -80,14 +81,18 @@ fn print_summary(what: &str, s: &Summary) {
         format!(", velocity σ {:.1}/{:.1} deg/s", n.sigma_h, n.sigma_v)
     });
     println!(
-        "{what}: {} samples ({} fixation, {} saccade, {} blink, {} other); {} fixations, {} saccades, {} blinks{noise}",
+        "{what}: {} samples ({} fixation, {} saccade, {} PSO, {} pursuit, {} blink, {} other); {} fixations, {} saccades, {} PSOs, {} pursuits, {} blinks{noise}",
         s.samples,
         s.per_label[0],
         s.per_label[1],
+        s.per_label[5],
+        s.per_label[4],
         s.per_label[2],
         s.per_label[3],
         s.count(EventKind::Fixation),
         s.count(EventKind::Saccade),
+        s.count(EventKind::Pso),
+        s.count(EventKind::Pursuit),
         s.count(EventKind::Blink)
     );
 }

@@ -1,5 +1,6 @@
 //! The streaming detector: exclusion, segmenting, differentiation and the I-VT or I-DT stage.
 
+use super::batch::label_batch;
 use super::idt::Idt;
 use super::ivt::{Criterion, Ivt};
 use super::label::{Label, Labelled, Sink};
@@ -9,6 +10,7 @@ use super::params::{Method, Params, DEFAULT_SAMPLE_INTERVAL_NS};
 use super::segment::{Segmenter, Step};
 use crate::angles::Projection;
 use crate::headmotion::SceneFlow;
+use crate::imu::HeadRotation;
 use crate::samples::Sample;
 use crate::velocity::{Differentiator, Point, Velocity};
 
@@ -19,6 +21,8 @@ enum Stage {
     Ivt(Ivt),
     /// Dispersion threshold.
     Idt(Idt),
+    /// The adaptive detector: every sample is held until the end ([`super::batch`]).
+    Batch(Vec<Sample>),
 }
 
 impl Stage {
@@ -26,6 +30,7 @@ impl Stage {
         match params.method {
             Method::Ivt => Stage::Ivt(Ivt::new(Criterion::new(params.threshold, noise))),
             Method::Idt => Stage::Idt(Idt::default()),
+            Method::Remodnav | Method::Auto => Stage::Batch(vec![]),
         }
     }
 
@@ -45,6 +50,7 @@ impl Stage {
                 ivt.push(params, pt, vel, sink);
             }
             Stage::Idt(idt) => idt.push(params, pt, sink),
+            Stage::Batch(_) => {}
         }
     }
 
@@ -53,6 +59,7 @@ impl Stage {
         match self {
             Stage::Ivt(ivt) => ivt.end_segment(params, end, sink),
             Stage::Idt(idt) => idt.end_segment(params, end, sink),
+            Stage::Batch(_) => {}
         }
     }
 }
@@ -74,13 +81,16 @@ pub struct Detector {
     excluded: Option<Label>,
     /// Scene flow for head-motion compensation (I-VT), if any.
     flow: Option<SceneFlow>,
+    /// Head rotation from an IMU for gaze-in-world velocities (adaptive detector), if any.
+    head: Option<HeadRotation>,
 }
 
 impl Detector {
     /// A detector with the given settings and pixel → angle projection; `noise` is the estimate
     /// an adaptive threshold needs ([`super::estimate_noise`]; ignored by a fixed threshold;
     /// without it an adaptive threshold falls back to 30 °/s).
-    pub fn new(params: Params, proj: Projection, noise: Option<Noise>) -> Self {
+    pub fn new(mut params: Params, proj: Projection, noise: Option<Noise>) -> Self {
+        params.method = params.method.resolve(&proj);
         Detector {
             diff: Differentiator::new(params.half_window_ms),
             stage: Stage::new(&params, noise),
@@ -92,7 +102,16 @@ impl Detector {
             run: 0,
             excluded: None,
             flow: None,
+            head: None,
         }
+    }
+
+    /// Adds the head's rotation (from the IMU) to the eye-in-head displacements, so that the
+    /// adaptive detector classifies gaze-in-world movements ([`crate::imu`]). The streaming
+    /// I-VT and I-DT ignore it.
+    pub fn with_head(mut self, head: HeadRotation) -> Self {
+        self.head = Some(head);
+        self
     }
 
     /// Compensates I-VT velocities for head motion with the recording's scene flow
@@ -105,6 +124,10 @@ impl Detector {
     /// Adds the next sample; labelled samples are passed to `out` in time order as soon as their
     /// label is final.
     pub fn push(&mut self, s: &Sample, out: &mut dyn FnMut(Labelled)) {
+        if let Stage::Batch(buf) = &mut self.stage {
+            buf.push(*s);
+            return;
+        }
         if let Some(l) = self.seg.last() {
             if s.t_ns > l {
                 self.last_dt = s.t_ns - l;
@@ -201,6 +224,10 @@ impl Detector {
 
     /// Ends the stream: labels every remaining sample.
     pub fn finish(mut self, out: &mut dyn FnMut(Labelled)) {
+        if let Stage::Batch(buf) = &self.stage {
+            label_batch(buf, &self.proj, &self.params, self.head.as_ref(), out);
+            return;
+        }
         if let Some(l) = self.seg.finish() {
             self.end_segment(l + self.last_dt, out);
         }

@@ -1,4 +1,4 @@
-//! From labelled samples to fixation, saccade and blink intervals.
+//! From labelled samples to fixation, saccade, blink, pursuit and PSO intervals.
 
 use super::label::{Label, Labelled};
 use super::params::DEFAULT_SAMPLE_INTERVAL_NS;
@@ -29,7 +29,7 @@ struct OpenEvent {
 pub struct EventBuilder {
     cur: Option<OpenEvent>,
     last_dt: i64,
-    ids: [u32; 3],
+    ids: [u32; 5],
     events: Vec<EyeEvent>,
 }
 
@@ -80,6 +80,8 @@ impl EventBuilder {
             Label::Fixation => (EventKind::Fixation, 0),
             Label::Saccade => (EventKind::Saccade, 1),
             Label::Blink => (EventKind::Blink, 2),
+            Label::Pursuit => (EventKind::Pursuit, 3),
+            Label::Pso => (EventKind::Pso, 4),
             Label::Other => return,
         };
         self.ids[slot] += 1;

@@ -11,6 +11,10 @@ pub enum Label {
     Saccade,
     /// Part of a blink (tracker flag, or a missing run of blink length).
     Blink,
+    /// Part of a smooth pursuit (adaptive detector only).
+    Pursuit,
+    /// Part of a post-saccadic oscillation (adaptive detector only).
+    Pso,
     /// Anything else: too-short runs, small shifts, missing or not-worn samples.
     Other,
 }
@@ -22,6 +26,8 @@ impl Label {
             Label::Fixation => "fixation",
             Label::Saccade => "saccade",
             Label::Blink => "blink",
+            Label::Pursuit => "pursuit",
+            Label::Pso => "pso",
             Label::Other => "other",
         }
     }

@@ -21,13 +21,17 @@
 //! (labelled samples → events), `noise` (the adaptive threshold's noise estimate) and `detector`
 //! (the streaming [`Detector`] that ties them together); everything public is re-exported here.
 
+mod batch;
 mod detector;
 mod events;
+mod filters;
 mod idt;
 mod ivt;
 mod label;
 mod noise;
 mod params;
+mod pursuit;
+mod remodnav;
 mod segment;
 
 pub use detector::Detector;
@@ -35,6 +39,8 @@ pub use events::EventBuilder;
 pub use label::{Label, Labelled};
 pub use noise::{estimate_noise, estimate_noise_flow, Noise};
 pub use params::{Method, Params, Threshold, DEFAULT_SAMPLE_INTERVAL_NS};
+pub use pursuit::PursuitParams;
+pub use remodnav::RemodnavParams;
 
 use crate::angles::Projection;
 use crate::samples::Sample;
@@ -81,7 +87,7 @@ pub fn detect_file(
     on_label: impl FnMut(&Labelled),
 ) -> gazenav_data::Result<(Vec<EyeEvent>, Option<Noise>)> {
     let noise = match params.threshold {
-        Threshold::Adaptive { .. } if params.method == Method::Ivt => {
+        Threshold::Adaptive { .. } if params.method.resolve(&proj) == Method::Ivt => {
             estimate_noise(crate::SampleReader::open(path)?, &proj, &params)?
         }
         _ => None,
@@ -102,11 +108,36 @@ pub fn label_samples(
     proj: Projection,
     params: Params,
 ) -> (Vec<Label>, Vec<EyeEvent>) {
+    label_samples_head(samples, proj, params, None)
+}
+
+/// [`label_samples`] with the head's rotation (adaptive detector: gaze-in-world velocities).
+pub fn label_samples_head(
+    samples: &[Sample],
+    proj: Projection,
+    params: Params,
+    head: Option<crate::imu::HeadRotation>,
+) -> (Vec<Label>, Vec<EyeEvent>) {
     let ok = || samples.iter().map(|s| Ok::<_, ()>(*s));
-    let noise = estimate_noise(ok(), &proj, &params).unwrap_or(None);
+    let noise = match params.method.resolve(&proj) {
+        Method::Ivt => estimate_noise(ok(), &proj, &params).unwrap_or(None),
+        _ => None,
+    };
+    let mut det = Detector::new(params, proj, noise);
+    if let Some(h) = head {
+        det = det.with_head(h);
+    }
     let mut labels = Vec::with_capacity(samples.len());
-    let ev = detect(ok(), proj, params, noise, |l| labels.push(l.label)).unwrap_or_default();
-    (labels, ev)
+    let mut eb = EventBuilder::default();
+    let mut out = |l: Labelled| {
+        labels.push(l.label);
+        eb.push(&l);
+    };
+    for s in samples {
+        det.push(s, &mut out);
+    }
+    det.finish(&mut out);
+    (labels, eb.finish())
 }
 
 #[cfg(test)]
@@ -138,6 +169,14 @@ mod tests {
     fn fixed() -> Params {
         Params {
             threshold: Threshold::Fixed(30.0),
+            ..ivt()
+        }
+    }
+
+    /// The streaming I-VT with its adaptive threshold.
+    fn ivt() -> Params {
+        Params {
+            method: Method::Ivt,
             ..Params::default()
         }
     }
@@ -152,19 +191,23 @@ mod tests {
 
     #[test]
     fn step_is_one_saccade_between_two_fixations() {
-        // 300 ms at x=0, 30 ms ramp of 10°, 300 ms at x=100 px.
-        let s = signal(
-            &[(300.0, 0.0, 0.0), (30.0, 0.0, 100.0), (300.0, 100.0, 100.0)],
-            0.0,
-        );
-        for p in [
-            fixed(),
-            Params::default(),
-            Params {
-                method: Method::Idt,
-                ..Params::default()
-            },
+        // 300 ms at x=0, 30 ms ramp of 10°, 300 ms at x=100 px (the adaptive detector: test
+        // below, it needs noise).
+        for (p, noise) in [
+            (fixed(), 0.0),
+            (ivt(), 0.0),
+            (
+                Params {
+                    method: Method::Idt,
+                    ..Params::default()
+                },
+                0.0,
+            ),
         ] {
+            let s = signal(
+                &[(300.0, 0.0, 0.0), (30.0, 0.0, 100.0), (300.0, 100.0, 100.0)],
+                noise,
+            );
             let (labels, ev) = run(&s, p.clone());
             assert_eq!(labels.len(), s.len());
             let sac = kinds(&ev, EventKind::Saccade);
@@ -185,6 +228,71 @@ mod tests {
             );
             let (x0, x1) = (fix[0].point.unwrap().0, fix[1].point.unwrap().0);
             assert!(x0.abs() < 2.0 && (x1 - 100.0).abs() < 2.0);
+        }
+    }
+
+    /// 500 Hz: fixational drift (a random walk, which the spike filter keeps), a 10° saccade of
+    /// 30 ms, optionally followed by a damped 0.5° wobble back at 25 Hz (a PSO).
+    fn drift_step(pso: bool) -> Vec<Sample> {
+        let mut seed = 99u64;
+        let mut d = (0.0, 0.0);
+        (0..500)
+            .map(|i| {
+                let mut r = || {
+                    seed = seed
+                        .wrapping_mul(6364136223846793005)
+                        .wrapping_add(1442695040888963407);
+                    ((seed >> 33) as f64 / (1u64 << 31) as f64) - 0.5
+                };
+                d = (d.0 + 0.02 * r(), d.1 + 0.02 * r());
+                let t = i as f64 * 2.0; // ms
+                let base = if t < 300.0 {
+                    0.0
+                } else if t < 330.0 {
+                    let x = (t - 300.0) / 30.0;
+                    10.0 * x * x * x * (10.0 - 15.0 * x + 6.0 * x * x)
+                } else {
+                    let a = (t - 330.0) / 1000.0;
+                    10.0 + if pso {
+                        -0.5 * (-a / 0.012).exp() * (2.0 * std::f64::consts::PI * 25.0 * a).sin()
+                    } else {
+                        0.0
+                    }
+                };
+                // 0.1° per pixel.
+                Sample::new(i * 2_000_000, Some(((base + d.0) * 10.0, d.1 * 10.0)))
+            })
+            .collect()
+    }
+
+    #[test]
+    fn remodnav_finds_the_saccade_its_pso_and_two_fixations() {
+        for pso in [false, true] {
+            let (labels, ev) = run(&drift_step(pso), Params::default());
+            let sac = kinds(&ev, EventKind::Saccade);
+            assert_eq!(sac.len(), 1, "{ev:?}");
+            assert_eq!(kinds(&ev, EventKind::Fixation).len(), 2, "{ev:?}");
+            let d = (sac[0].end_ns - sac[0].start_ns) as f64 * 1e-6;
+            // Without the wobble the saccade is its 30 ms; with it, the fast first half-cycle
+            // stays above the onset threshold and joins the saccade, as in REMoDNaV.
+            assert!(
+                (d - 30.0).abs() <= 12.0 || (pso && d <= 80.0),
+                "saccade {d} ms"
+            );
+            assert!(
+                (sac[0].start_ns as f64 * 1e-6 - 300.0).abs() <= 8.0,
+                "{sac:?}"
+            );
+            // A PSO lasts at most 40 ms. (Its agreement with human coders is measured on the
+            // Andersson et al. data, docs/gaze.md: here the wobble joins the saccade.)
+            let psos = kinds(&ev, EventKind::Pso);
+            let dur = |e: &EyeEvent| (e.end_ns - e.start_ns) as f64 * 1e-6;
+            assert!(
+                psos.len() <= 1 && psos.iter().all(|e| dur(e) <= 40.0),
+                "{ev:?}"
+            );
+
+            assert!(labels.iter().all(|l| *l != Label::Pursuit), "{ev:?}");
         }
     }
 
@@ -263,13 +371,13 @@ mod tests {
             ],
             3.0,
         );
-        let (_, ev) = run(&s, Params::default());
+        let (_, ev) = run(&s, ivt());
         assert_eq!(kinds(&ev, EventKind::Saccade).len(), 1, "{ev:?}");
         assert_eq!(kinds(&ev, EventKind::Fixation).len(), 2, "{ev:?}");
         let noise = estimate_noise(
             s.iter().map(|x| Ok::<_, ()>(*x)),
             &Projection::DegPerPx(0.1),
-            &Params::default(),
+            &ivt(),
         )
         .unwrap()
         .unwrap();

@@ -1,5 +1,6 @@
 //! Detector settings: the algorithm, I-VT's velocity criterion and the GazeNav defaults.
 
+use super::remodnav::RemodnavParams;
 use gazenav_data::UnknownName;
 
 /// Interval assumed between two samples until the stream has shown its own: 5 ms, the 200 Hz of
@@ -9,7 +10,14 @@ pub const DEFAULT_SAMPLE_INTERVAL_NS: i64 = 5_000_000;
 /// Detection algorithm.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Method {
-    /// Velocity threshold (default).
+    /// The default: [`Method::Remodnav`] for screen-based data (a constant degrees per pixel),
+    /// [`Method::Ivt`] for a head-worn scene camera, where REMoDNaV's 2 °/s pursuit threshold
+    /// turns the noisy, head-moved gaze into pursuit (docs/gaze.md, measured on the Neon demo).
+    Auto,
+    /// Adaptive velocity thresholds with PSO and smooth pursuit, after REMoDNaV (the whole
+    /// recording is held in memory).
+    Remodnav,
+    /// Velocity threshold, streaming.
     Ivt,
     /// Dispersion threshold.
     Idt,
@@ -19,9 +27,22 @@ impl std::str::FromStr for Method {
     type Err = UnknownName;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s.to_ascii_lowercase().as_str() {
+            "auto" => Ok(Method::Auto),
+            "remodnav" | "adaptive" => Ok(Method::Remodnav),
             "ivt" | "i-vt" => Ok(Method::Ivt),
             "idt" | "i-dt" => Ok(Method::Idt),
-            _ => Err(UnknownName::new("method", s, "ivt, idt")),
+            _ => Err(UnknownName::new("method", s, "auto, remodnav, ivt, idt")),
+        }
+    }
+}
+
+impl Method {
+    /// The method that runs on data seen through `proj` ([`Method::Auto`] resolved).
+    pub fn resolve(self, proj: &crate::angles::Projection) -> Method {
+        match (self, proj) {
+            (Method::Auto, crate::angles::Projection::DegPerPx(_)) => Method::Remodnav,
+            (Method::Auto, crate::angles::Projection::Camera(_)) => Method::Ivt,
+            (m, _) => m,
         }
     }
 }
@@ -45,8 +66,10 @@ pub enum Threshold {
 /// Detector settings; [`Default`] gives the documented defaults.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Params {
-    /// Which detector runs: I-VT (velocity) or I-DT (dispersion).
+    /// Which detector runs: adaptive (REMoDNaV), I-VT (velocity) or I-DT (dispersion).
     pub method: Method,
+    /// Settings of the adaptive detector (REMoDNaV's defaults).
+    pub remodnav: RemodnavParams,
     /// I-VT velocity criterion.
     pub threshold: Threshold,
     /// I-DT: largest (max h − min h) + (max v − min v) of a fixation, degrees.
@@ -68,7 +91,8 @@ pub struct Params {
 impl Default for Params {
     fn default() -> Self {
         Params {
-            method: Method::Ivt,
+            method: Method::Auto,
+            remodnav: RemodnavParams::default(),
             threshold: Threshold::Adaptive {
                 lambda: 6.0,
                 floor_dps: 5.0,
