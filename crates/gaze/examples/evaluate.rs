@@ -38,7 +38,7 @@ fn args() -> Result<Args, String> {
         let mut val = |name: &str| a.next().ok_or(format!("{name} needs a value"));
         match x.as_str() {
             "--deg-per-px" => {
-                deg_per_px = Some(val("--deg-per-px")?.parse().map_err(|e| format!("{e}"))?)
+                deg_per_px = Some(val("--deg-per-px")?.parse().map_err(|e| format!("{e}"))?);
             }
             "--interval-us" => {
                 let us: f64 = val("--interval-us")?.parse().map_err(|e| format!("{e}"))?;
@@ -166,7 +166,7 @@ fn main() {
             g.det.extend_from_slice(&det);
             g.refr.extend_from_slice(&r.labels);
             g.rows.push(row);
-            g.events = [g.events[0].add(ev[0]), g.events[1].add(ev[1])];
+            g.events = [g.events[0].plus(ev[0]), g.events[1].plus(ev[1])];
         }
     }
     let secs = t0.elapsed().as_secs_f64();

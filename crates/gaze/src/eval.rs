@@ -169,7 +169,7 @@ impl EventCounts {
     }
 
     /// Sum of two counts (for pooling).
-    pub fn add(self, o: EventCounts) -> EventCounts {
+    pub fn plus(self, o: EventCounts) -> EventCounts {
         EventCounts {
             hits: self.hits + o.hits,
             misses: self.misses + o.misses,

@@ -120,7 +120,7 @@ pub(super) fn median_filter(x: &[f64], size: usize) -> Vec<f64> {
             }
         }
         let m = buf.len() / 2;
-        buf.select_nth_unstable_by(m, |a, b| a.total_cmp(b));
+        buf.select_nth_unstable_by(m, f64::total_cmp);
         out[i] = if buf.len() % 2 == 1 {
             buf[m]
         } else {

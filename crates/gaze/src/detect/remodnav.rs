@@ -116,7 +116,7 @@ pub(super) fn speeds(x: &[f64], y: &[f64], sr: f64) -> Vec<f64> {
 }
 
 fn median(v: &mut [f64]) -> f64 {
-    v.sort_unstable_by(|a, b| a.total_cmp(b));
+    v.sort_unstable_by(f64::total_cmp);
     let m = v.len() / 2;
     if v.len() % 2 == 1 {
         v[m]
@@ -211,7 +211,7 @@ fn preprocess(x: &[f64], y: &[f64], sr: f64, p: &RemodnavParams) -> Trace {
     let w = n(p.savgol_s, sr);
     // REMoDNaV rejects even windows; at rates where 19 ms is an even sample count the next odd
     // one is used (e.g. 200 Hz: 3 samples).
-    let w = if w % 2 == 0 { w + 1 } else { w };
+    let w = if w.is_multiple_of(2) { w + 1 } else { w };
     let (x, y) = (savgol2(&x, w), savgol2(&y, w));
     let mut vel = speeds(&x, &y, sr);
     for i in 1..vel.len() {
