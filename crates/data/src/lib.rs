@@ -8,6 +8,7 @@ pub mod camera;
 pub mod error;
 pub mod format;
 pub mod import;
+pub mod imu;
 pub mod rle;
 pub mod samples;
 pub mod summary;

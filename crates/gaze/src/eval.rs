@@ -15,10 +15,11 @@
 //! pairs are hits, unmatched reference events misses, unmatched detected events false alarms;
 //! F1 = 2·hits / (2·hits + misses + false alarms).
 
-use crate::detect::Label;
+use crate::angles::Projection;
+use crate::detect::{label_samples_head, Label, Params};
 use crate::samples::Sample;
 use crate::stats::cohen_kappa;
-use gazenav_data::{DataError, Result};
+use gazenav_data::{DataError, GazeSample, Recording, Result};
 use std::path::Path;
 
 /// The labels compared, in table order.
@@ -216,6 +217,62 @@ pub fn stimulus(name: &str) -> &'static str {
     } else {
         "other"
     }
+}
+
+/// Reference labels of a recording's samples from the event ids of its `gaze.csv`: the
+/// simulator's true events, or the events a recording was imported with (Neon's). A sample with
+/// a fixation id is `fixation`, a saccade id `saccade`, a blink id `blink`, none `other`.
+pub fn recording_reference(gaze: &[GazeSample]) -> Vec<Label> {
+    gaze.iter()
+        .map(|g| {
+            if g.fixation_id.is_some() {
+                Label::Fixation
+            } else if g.saccade_id.is_some() {
+                Label::Saccade
+            } else if g.blink_id.is_some() {
+                Label::Blink
+            } else {
+                Label::Other
+            }
+        })
+        .collect()
+}
+
+/// A recording's detected labels (one per gaze sample) and its reference labels
+/// ([`recording_reference`]).
+#[derive(Debug, Clone)]
+pub struct RecordingLabels {
+    /// Detected labels.
+    pub detected: Vec<Label>,
+    /// Reference labels.
+    pub reference: Vec<Label>,
+    /// Whether the detection used the recording's IMU (gaze in world).
+    pub imu: bool,
+}
+
+/// Labels a recording's gaze through its camera with `params`, with the head's rotation from
+/// its IMU when `use_imu` and the recording has one ([`crate::output::recording_head`]), beside
+/// its reference labels.
+pub fn recording_labels(rec: &Recording, params: Params, use_imu: bool) -> Result<RecordingLabels> {
+    let gaze = rec.gaze()?;
+    let samples: Vec<Sample> = gaze.iter().map(Sample::from_gaze).collect();
+    let head = if use_imu {
+        crate::output::recording_head(rec, &samples)?
+    } else {
+        None
+    };
+    let imu = head.is_some();
+    let (detected, _) = label_samples_head(
+        &samples,
+        Projection::Camera(rec.meta.camera.clone()),
+        params,
+        head,
+    );
+    Ok(RecordingLabels {
+        detected,
+        reference: recording_reference(&gaze),
+        imu,
+    })
 }
 
 #[cfg(test)]

@@ -76,8 +76,7 @@ pub fn read_imu_csv(path: &Path) -> Result<Vec<ImuSample>> {
     Ok(out)
 }
 
-/// Rotation of Neon's scene camera relative to its IMU about the x axis, degrees.
-pub const NEON_SCENE_TO_IMU_DEG: f64 = -102.0;
+pub use gazenav_data::imu::{camera_to_neon_imu, neon_imu_to_camera, NEON_SCENE_TO_IMU_DEG};
 
 /// The head's angular velocity over time, in the scene camera's axes.
 #[derive(Debug, Clone, PartialEq)]
@@ -86,21 +85,6 @@ pub struct HeadRotation {
     t_ns: Vec<i64>,
     /// Angular velocity at each timestamp, deg/s, camera axes (x right, y down, z forward).
     omega: Vec<[f64; 3]>,
-}
-
-/// Neon IMU axes → scene camera axes (the inverse of Pupil Labs' scene → IMU rotation).
-pub fn neon_imu_to_camera(g: [f64; 3]) -> [f64; 3] {
-    let th = NEON_SCENE_TO_IMU_DEG.to_radians();
-    let (c, s) = (th.cos(), th.sin());
-    // imu = Rx(θ) · cam, so cam = Rx(θ)ᵀ · imu.
-    [g[0], c * g[1] + s * g[2], -s * g[1] + c * g[2]]
-}
-
-/// Scene camera axes → Neon IMU axes.
-pub fn camera_to_neon_imu(c: [f64; 3]) -> [f64; 3] {
-    let th = NEON_SCENE_TO_IMU_DEG.to_radians();
-    let (co, s) = (th.cos(), th.sin());
-    [c[0], co * c[1] - s * c[2], s * c[1] + co * c[2]]
 }
 
 impl HeadRotation {
@@ -138,11 +122,30 @@ impl HeadRotation {
         [0, 1, 2].map(|k| a[k] + w * (b[k] - a[k]))
     }
 
-    /// How far the head's rotation between `t0` and `t1` moves gaze direction `a` in the world,
-    /// degrees: (horizontal, scaled like the eye's own displacement; vertical).
-    pub fn gaze_shift_deg(&self, a: &Angles, t0: i64, t1: i64) -> (f64, f64) {
-        let w = self.at(t0 + (t1 - t0) / 2);
-        let dt = (t1 - t0) as f64 * 1e-9;
+    /// First and last timestamp of the stream, ns.
+    pub fn span(&self) -> (i64, i64) {
+        (
+            self.t_ns[0],
+            *self.t_ns.last().expect("at least two samples"),
+        )
+    }
+
+    /// Share of the interval `[t0, t1]` that the stream's span covers (0 when they do not
+    /// overlap, e.g. an IMU on another clock).
+    pub fn coverage(&self, t0: i64, t1: i64) -> f64 {
+        let (a, b) = self.span();
+        if t1 <= t0 {
+            return if (a..=b).contains(&t0) { 1.0 } else { 0.0 };
+        }
+        let overlap = (t1.min(b) - t0.max(a)).max(0);
+        overlap as f64 / (t1 - t0) as f64
+    }
+
+    /// Velocity (deg/s) that the head's rotation at time `t` gives gaze direction `a` in the
+    /// world, in the components of [`crate::velocity::Velocity`]: horizontal (along the azimuth,
+    /// = ḣ·cos v) and vertical.
+    pub fn gaze_velocity_dps(&self, a: &Angles, t: i64) -> (f64, f64) {
+        let w = self.at(t);
         let (h, v) = (a.h.to_radians(), a.v.to_radians());
         let u = [v.cos() * h.sin(), v.sin(), v.cos() * h.cos()];
         // ω × u, deg/s on the unit sphere.
@@ -154,24 +157,35 @@ impl HeadRotation {
         let eh = [h.cos(), 0.0, -h.sin()];
         let ev = [-v.sin() * h.sin(), v.cos(), -v.sin() * h.cos()];
         let dot = |p: [f64; 3], q: [f64; 3]| p[0] * q[0] + p[1] * q[1] + p[2] * q[2];
-        (dot(c, eh) * dt, dot(c, ev) * dt)
+        (dot(c, eh), dot(c, ev))
+    }
+
+    /// How far the head's rotation between `t0` and `t1` moves gaze direction `a` in the world,
+    /// degrees: (horizontal, scaled like the eye's own displacement; vertical).
+    pub fn gaze_shift_deg(&self, a: &Angles, t0: i64, t1: i64) -> (f64, f64) {
+        let dt = (t1 - t0) as f64 * 1e-9;
+        let (h, v) = self.gaze_velocity_dps(a, t0 + (t1 - t0) / 2);
+        (h * dt, v * dt)
+    }
+
+    /// Gaze-in-world velocity of a sample: its eye-in-head velocity plus the head's rotation at
+    /// its direction ([`Self::gaze_velocity_dps`]).
+    pub fn compensate(
+        &self,
+        pt: &crate::velocity::Point,
+        vel: crate::velocity::Velocity,
+    ) -> crate::velocity::Velocity {
+        let (h, v) = self.gaze_velocity_dps(&pt.ang, pt.t_ns);
+        crate::velocity::Velocity {
+            h: vel.h + h,
+            v: vel.v + v,
+        }
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn axes_round_trip_and_forward_is_tilted_down() {
-        let c = [0.3, -1.2, 2.0];
-        let back = neon_imu_to_camera(camera_to_neon_imu(c));
-        assert!((0..3).all(|k| (back[k] - c[k]).abs() < 1e-12));
-        // The camera's forward axis is the IMU's forward (y) tilted 12° down (−z).
-        let f = camera_to_neon_imu([0.0, 0.0, 1.0]);
-        assert!((f[1] - 12f64.to_radians().cos()).abs() < 1e-12, "{f:?}");
-        assert!((f[2] + 12f64.to_radians().sin()).abs() < 1e-12, "{f:?}");
-    }
 
     #[test]
     fn a_head_turn_cancels_the_eyes_counter_rotation() {

@@ -15,6 +15,7 @@ pub mod angles;
 pub mod coupling;
 pub mod detect;
 pub mod eval;
+pub mod eventstats;
 pub mod headmotion;
 pub mod imu;
 pub mod output;

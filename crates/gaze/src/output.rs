@@ -4,10 +4,11 @@
 
 use crate::angles::Projection;
 use crate::detect::{
-    detect_file, estimate_noise_flow, Detector, EventBuilder, Label, Method, Noise, Params,
+    detect_file, estimate_noise_with, Detector, EventBuilder, Label, Method, Noise, Params,
     Threshold,
 };
 use crate::headmotion::SceneFlow;
+use crate::imu::HeadRotation;
 use crate::samples::Sample;
 use gazenav_data::{DataError, EventKind, EyeEvent, Recording, Result};
 use std::io::Write;
@@ -36,6 +37,8 @@ pub struct Summary {
     pub events: Vec<EyeEvent>,
     /// Velocity noise behind an adaptive threshold.
     pub noise: Option<Noise>,
+    /// Whether the velocities were made gaze-in-world with the head's rotation from an IMU.
+    pub imu: bool,
 }
 
 impl Summary {
@@ -83,34 +86,68 @@ pub fn label_file(samples: &Path, out: &Path, proj: Projection, params: Params) 
         per_label,
         events,
         noise,
+        imu: false,
     })
 }
 
-/// Detects the events of a recording's gaze through its camera.
+/// The head's rotation from a recording's IMU stream, if it has one that covers at least half of
+/// the gaze samples' time span (an IMU on another clock, or a stub, is not used).
+pub fn recording_head(rec: &Recording, gaze: &[Sample]) -> Result<Option<HeadRotation>> {
+    let imu = rec.imu()?;
+    let (Some(first), Some(last)) = (gaze.first(), gaze.last()) else {
+        return Ok(None);
+    };
+    Ok(HeadRotation::from_neon_imu(&imu).filter(|h| h.coverage(first.t_ns, last.t_ns) >= 0.5))
+}
+
+/// Detects the events of a recording's gaze through its camera; when the recording has an IMU
+/// stream, on gaze-in-world velocities ([`recording_head`], [`crate::imu`]).
 pub fn detect_recording(rec: &Recording, params: Params) -> Result<Summary> {
     detect_recording_flow(rec, params, None)
 }
 
 /// [`detect_recording`], with I-VT velocities compensated for head motion by `flow`
-/// ([`SceneFlow::from_recording`]).
+/// ([`SceneFlow::from_recording`]) instead of the IMU when `flow` is given.
 pub fn detect_recording_flow(
     rec: &Recording,
     params: Params,
     flow: Option<SceneFlow>,
 ) -> Result<Summary> {
+    let use_imu = flow.is_none();
+    detect_recording_with(rec, params, flow, use_imu)
+}
+
+/// Detects a recording's events, compensating head motion with the scene `flow` (if given) or,
+/// with `use_imu`, the head's rotation from the recording's IMU (if it has one). Both at once
+/// would remove the head's rotation twice, so `flow` takes precedence.
+pub fn detect_recording_with(
+    rec: &Recording,
+    params: Params,
+    flow: Option<SceneFlow>,
+    use_imu: bool,
+) -> Result<Summary> {
     let samples: Vec<Sample> = rec.gaze()?.iter().map(Sample::from_gaze).collect();
+    let head = if use_imu && flow.is_none() {
+        recording_head(rec, &samples)?
+    } else {
+        None
+    };
     let proj = Projection::Camera(rec.meta.camera.clone());
     let ok = || samples.iter().map(|s| Ok::<_, DataError>(*s));
     let noise = match params.threshold {
         Threshold::Adaptive { .. } if params.method.resolve(&proj) == Method::Ivt => {
-            estimate_noise_flow(ok(), &proj, &params, flow.as_ref())?
+            estimate_noise_with(ok(), &proj, &params, flow.as_ref(), head.as_ref())?
         }
         _ => None,
     };
     let mut per_label = [0usize; 6];
+    let imu = head.is_some();
     let mut det = Detector::new(params, proj, noise);
     if let Some(f) = flow {
         det = det.with_flow(f);
+    }
+    if let Some(h) = head {
+        det = det.with_head(h);
     }
     let mut eb = EventBuilder::default();
     for s in ok() {
@@ -129,6 +166,7 @@ pub fn detect_recording_flow(
         per_label,
         events,
         noise,
+        imu,
     })
 }
 

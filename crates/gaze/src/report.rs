@@ -1,7 +1,9 @@
-//! `gazenav analyze`: Table 1, coupling points and violin plots of a dataset, written to a folder.
+//! `gazenav analyze`: Table 1, every event kind's statistics, coupling points and violin plots of
+//! a dataset, written to a folder.
 
 use crate::coupling::{self, CouplingOptions, MEASURES};
 use crate::detect::Params;
+use crate::eventstats;
 use crate::output::write_atomic;
 use crate::table1::{self, Row, Table1Options};
 use crate::view::RecordingView;
@@ -20,6 +22,9 @@ pub struct AnalyzeOptions {
     pub params: Params,
     /// Detect events even where the recordings store some.
     pub redetect: bool,
+    /// Detect eye-in-head movement even where a recording has an IMU (by default its gyroscope
+    /// makes the detection gaze-in-world).
+    pub no_imu: bool,
 }
 
 /// What was written.
@@ -27,6 +32,8 @@ pub struct AnalyzeOptions {
 pub struct Report {
     /// Table 1 rows (scenarios, then total).
     pub rows: Vec<Row>,
+    /// Every event kind per scenario (`event_stats.*`).
+    pub event_rows: Vec<crate::eventstats::EventRow>,
     /// Coupling points.
     pub coupling_points: usize,
     /// Fixations on pedestrians that could not be used for coupling.
@@ -51,7 +58,9 @@ pub fn analyze(dir: &Path, out: &Path, o: &AnalyzeOptions) -> Result<Report> {
     std::fs::create_dir_all(out).map_err(|e| DataError::io(out, e))?;
     let mut views = vec![];
     for rec in open_dataset(dir)? {
-        views.push(RecordingView::load(rec, &o.params, o.redetect)?);
+        views.push(RecordingView::load_with(
+            rec, &o.params, o.redetect, !o.no_imu,
+        )?);
     }
     let detected = views.iter().filter(|v| v.events_detected).count();
     let rows = table1::table1(&views, &o.table1);
@@ -60,6 +69,20 @@ pub fn analyze(dir: &Path, out: &Path, o: &AnalyzeOptions) -> Result<Report> {
     write_text(&out.join("table1.csv"), &table1::csv(&rows), &mut files)?;
     let json = serde_json::to_string_pretty(&table1::json(&rows)).expect("serialisable") + "\n";
     write_text(&out.join("table1.json"), &json, &mut files)?;
+    let event_rows = eventstats::event_stats(&views);
+    write_text(
+        &out.join("event_stats.md"),
+        &eventstats::markdown(&event_rows),
+        &mut files,
+    )?;
+    write_text(
+        &out.join("event_stats.csv"),
+        &eventstats::csv(&event_rows),
+        &mut files,
+    )?;
+    let json =
+        serde_json::to_string_pretty(&eventstats::json(&event_rows)).expect("serialisable") + "\n";
+    write_text(&out.join("event_stats.json"), &json, &mut files)?;
     let c = coupling::coupling(&views, &o.coupling);
     write_text(
         &out.join("coupling.csv"),
@@ -116,6 +139,7 @@ pub fn analyze(dir: &Path, out: &Path, o: &AnalyzeOptions) -> Result<Report> {
     write_text(&out.join("coupling_tests.csv"), &pvals, &mut files)?;
     Ok(Report {
         rows,
+        event_rows,
         coupling_points: c.points.len(),
         coupling_skipped: c.skipped,
         detected,

@@ -1,7 +1,7 @@
 //! Everything the analyses need from one recording, loaded once.
 
 use crate::angles::Projection;
-use crate::detect::{label_samples, Params};
+use crate::detect::{label_samples_head, Params};
 use crate::samples::Sample;
 use gazenav_data::{
     EventKind, EyeEvent, FrameAgents, FrameInstances, FrameStamp, GazeSample, Position, Recording,
@@ -31,8 +31,19 @@ pub struct RecordingView {
 impl RecordingView {
     /// Loads a recording; events come from `events.csv` unless it holds no fixation or saccade
     /// (or `redetect`), in which case they are detected from the gaze with `params` through the
-    /// recording's camera.
+    /// recording's camera, gaze-in-world when the recording has an IMU
+    /// ([`crate::output::recording_head`]).
     pub fn load(rec: Recording, params: &Params, redetect: bool) -> Result<Self> {
+        Self::load_with(rec, params, redetect, true)
+    }
+
+    /// [`Self::load`]; detection uses the recording's IMU only with `use_imu`.
+    pub fn load_with(
+        rec: Recording,
+        params: &Params,
+        redetect: bool,
+        use_imu: bool,
+    ) -> Result<Self> {
         let gaze = rec.gaze()?;
         let stored = rec.events()?;
         let usable = stored.iter().any(|e| e.kind != EventKind::Blink);
@@ -40,11 +51,17 @@ impl RecordingView {
             (stored, false)
         } else {
             let samples: Vec<Sample> = gaze.iter().map(Sample::from_gaze).collect();
+            let head = if use_imu {
+                crate::output::recording_head(&rec, &samples)?
+            } else {
+                None
+            };
             (
-                label_samples(
+                label_samples_head(
                     &samples,
                     Projection::Camera(rec.meta.camera.clone()),
                     params.clone(),
+                    head,
                 )
                 .1,
                 true,

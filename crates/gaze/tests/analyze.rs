@@ -152,6 +152,59 @@ fn analyze_writes_table1_coupling_and_plots() {
     assert!(std::fs::read_to_string(out.join("table1.md"))
         .unwrap()
         .contains("| Following |"));
+    // The event table agrees with Table 1's saccade rate; the camera default (I-VT) makes no
+    // PSO or pursuit; fixations last about their 300 ms (± the differentiator's window).
+    let e = &r.event_rows[0];
+    assert_eq!(e.name, "following");
+    assert_eq!(e.kinds[1].kind, "saccade");
+    assert!((e.kinds[1].rate_hz - f.saccade_hz).abs() < 1e-12, "{e:?}");
+    assert_eq!((e.kinds[2].count, e.kinds[3].count), (0, 0), "{e:?}");
+    assert!((e.kinds[0].median_ms - 300.0).abs() < 40.0, "{e:?}");
+    assert!(out.join("event_stats.csv").exists() && out.join("event_stats.json").exists());
+}
+
+#[test]
+fn event_statistics_count_every_kind_including_pso_and_pursuit() {
+    use gazenav_data::{EventKind, EyeEvent};
+    let d = tempfile::tempdir().unwrap();
+    let ds = d.path().join("ds");
+    write_recording(&ds, "p1", Scenario::Following, 1.2);
+    let rec = gazenav_data::open_dataset(&ds).unwrap().remove(0);
+    let ms = 1_000_000i64;
+    let ev = |kind, id, a: i64, b: i64| EyeEvent {
+        kind,
+        id,
+        start_ns: a * ms,
+        end_ns: b * ms,
+        point: None,
+    };
+    let events = [
+        ev(EventKind::Fixation, 1, 0, 300),
+        ev(EventKind::Saccade, 1, 300, 340),
+        ev(EventKind::Pso, 1, 340, 360),
+        ev(EventKind::Fixation, 2, 360, 560),
+        ev(EventKind::Pursuit, 1, 600, 1000),
+        ev(EventKind::Pursuit, 2, 1000, 1600),
+        ev(EventKind::Blink, 1, 2000, 2150),
+    ];
+    gazenav_gaze::output::write_events(&rec, &events).unwrap();
+    let out = d.path().join("report");
+    let r = analyze(&ds, &out, &AnalyzeOptions::default()).unwrap();
+    assert_eq!(r.detected, 0, "the stored events are used");
+    let k = &r.event_rows[0].kinds;
+    let names: Vec<&str> = k.iter().map(|k| k.kind.as_str()).collect();
+    assert_eq!(names, ["fixation", "saccade", "pso", "pursuit", "blink"]);
+    let counts: Vec<usize> = k.iter().map(|k| k.count).collect();
+    assert_eq!(counts, [2, 1, 1, 2, 1]);
+    assert!((k[0].mean_ms - 250.0).abs() < 1e-9 && (k[0].median_ms - 250.0).abs() < 1e-9);
+    assert!((k[3].mean_ms - 500.0).abs() < 1e-9, "{k:?}");
+    // 4 s of gaze: the pursuits cover 1 s = 25 %, at 0.5 Hz.
+    assert!((k[3].time_pct - 25.0).abs() < 1e-9 && (k[3].rate_hz - 0.5).abs() < 1e-9);
+    let md = std::fs::read_to_string(out.join("event_stats.md")).unwrap();
+    assert!(
+        md.contains("| following | pursuit | 2 | 0.50 | 500 | 500 | 25.0 |"),
+        "{md}"
+    );
 }
 
 #[test]

@@ -61,6 +61,8 @@ fn kappa_head(method: Method, dispersion_deg: f64, head: bool) -> f64 {
 fn default_detector_agrees_with_neon_fixations() {
     let k = kappa(Method::Auto, 1.0);
     assert!(k >= 0.70, "default detector kappa {k}");
+    let k = kappa_head(Method::Auto, 1.0, true);
+    assert!(k >= 0.70, "default detector with the IMU: kappa {k}");
     let k0 = kappa_head(Method::Remodnav, 1.0, false);
     let k1 = kappa_head(Method::Remodnav, 1.0, true);
     assert!(k0.is_finite() && k1.is_finite());

@@ -11,7 +11,8 @@ use std::path::PathBuf;
 pub struct AnalyzeArgs {
     /// Dataset folder (or one recording).
     pub dir: PathBuf,
-    /// Report folder: table1.{md,csv,json}, coupling.csv, coupling_tests.csv, violin_*.{png,svg}.
+    /// Report folder: table1.{md,csv,json}, event_stats.{md,csv,json}, coupling.csv,
+    /// coupling_tests.csv, violin_*.{png,svg}.
     #[arg(long)]
     pub out: PathBuf,
     /// Print Table 1 as JSON instead of Markdown.
@@ -20,6 +21,13 @@ pub struct AnalyzeArgs {
     /// Detect events even where recordings store them.
     #[arg(long)]
     pub redetect: bool,
+    /// Detector for the recordings whose events are detected: auto (default: I-VT for a scene
+    /// camera), remodnav (with PSO and smooth pursuit), ivt or idt.
+    #[arg(long, default_value = "auto")]
+    pub method: String,
+    /// Detect eye-in-head movement even where a recording has an IMU stream.
+    #[arg(long)]
+    pub no_imu: bool,
     /// Near/far threshold for the coupling, metres.
     #[arg(long, default_value_t = 3.0)]
     pub near_m: f64,
@@ -33,10 +41,13 @@ pub struct AnalyzeArgs {
 
 /// Runs `gazenav analyze`.
 pub fn run(a: AnalyzeArgs) -> anyhow::Result<()> {
+    let method: gazenav_gaze::Method = a.method.parse().map_err(anyhow::Error::msg)?;
     let mut o = AnalyzeOptions {
         redetect: a.redetect,
+        no_imu: a.no_imu,
         ..AnalyzeOptions::default()
     };
+    o.params.method = method;
     o.coupling.near_m = a.near_m;
     o.coupling.window_s = a.window_s;
     o.table1.dispersion_window_ms = a.dispersion_window_ms;
@@ -45,6 +56,10 @@ pub fn run(a: AnalyzeArgs) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&table1::json(&r.rows))?);
     } else {
         print!("{}", table1::markdown(&r.rows));
+        print!(
+            "\nEvents:\n\n{}",
+            gazenav_gaze::eventstats::markdown(&r.event_rows)
+        );
         println!(
             "\n{} coupling points ({} fixations on pedestrians skipped); events detected in {} recording(s); report in {}",
             r.coupling_points,

@@ -4,7 +4,7 @@
 use anyhow::{bail, Context};
 use clap::Args;
 use gazenav_data::{open_dataset, EventKind};
-use gazenav_gaze::output::{detect_recording_flow, label_file, write_events, Summary};
+use gazenav_gaze::output::{detect_recording_with, label_file, write_events, Summary};
 use gazenav_gaze::{read_camera, Method, Params, Projection, SceneFlow, Threshold};
 use std::path::PathBuf;
 
@@ -45,9 +45,13 @@ pub struct EventsArgs {
     #[arg(long, default_value_t = 1.0)]
     pub min_saccade_deg: f64,
     /// Dataset folder only: compensate I-VT velocities for head motion with the global scene flow
-    /// of each recording's frames (needs scene frames; slower).
+    /// of each recording's frames (needs scene frames; slower). Replaces the IMU compensation.
     #[arg(long)]
     pub head_flow: bool,
+    /// Dataset folder only: classify eye-in-head movement even when a recording has an IMU
+    /// stream (by default its gyroscope makes the velocities gaze-in-world).
+    #[arg(long)]
+    pub no_imu: bool,
 }
 
 impl EventsArgs {
@@ -80,6 +84,11 @@ fn print_summary(what: &str, s: &Summary) {
     let noise = s.noise.map_or(String::new(), |n| {
         format!(", velocity σ {:.1}/{:.1} deg/s", n.sigma_h, n.sigma_v)
     });
+    let noise = if s.imu {
+        format!("{noise}, gaze in world (IMU)")
+    } else {
+        noise
+    };
     println!(
         "{what}: {} samples ({} fixation, {} saccade, {} PSO, {} pursuit, {} blink, {} other); {} fixations, {} saccades, {} PSOs, {} pursuits, {} blinks{noise}",
         s.samples,
@@ -110,15 +119,15 @@ pub fn run(a: EventsArgs) -> anyhow::Result<()> {
             } else {
                 None
             };
-            let s = detect_recording_flow(&rec, params.clone(), flow)?;
+            let s = detect_recording_with(&rec, params.clone(), flow, !a.no_imu)?;
             write_events(&rec, &s.events)?;
             print_summary(&rec.meta.id, &s);
         }
         return Ok(());
     }
-    if a.head_flow {
+    if a.head_flow || a.no_imu {
         bail!(
-            "{}: --head-flow needs a recording folder with scene frames, not a samples file",
+            "{}: --head-flow and --no-imu are for recording folders (scene frames, imu.csv), not a samples file",
             a.input.display()
         );
     }

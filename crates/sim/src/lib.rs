@@ -4,7 +4,7 @@
 //! ([`scene`]); an ego-walker driven by a [`ego::Controller`] — the scripted GazeNav behaviours
 //! Following, Overtaking and Crossing ([`behaviour`]) or, later, a trained policy; a human-like
 //! eye at 200 Hz ([`gaze`]) that fixates what the walker's decisions depend on, which the walker
-//! acts on only a reaction latency later; a head-mounted camera ([`head`]) and a software
+//! acts on only a reaction latency later; a head-mounted camera ([`head`]) with its IMU ([`imu`]) and a software
 //! renderer with exact instance masks ([`render`]). Recordings are written in the GazeNav format
 //! through `gazenav_data::RecordingWriter` ([`record`]); datasets and the default preset are in
 //! [`preset`]. Same seed and configuration give byte-identical files. See `docs/sim.md`.
@@ -18,6 +18,7 @@ pub mod gaze;
 pub mod gaze_obs;
 pub mod geom;
 pub mod head;
+pub mod imu;
 pub mod intent;
 pub mod orca;
 pub mod overlay;

@@ -1,5 +1,6 @@
 //! Writing simulated recordings through `gazenav_data::RecordingWriter`, streaming every frame
-//! and sample to disk as it is produced (memory does not grow with duration). The walker's
+//! and sample to disk as it is produced (memory does not grow with duration), the head's IMU
+//! ([`crate::imu`]) included. The walker's
 //! latent intent at every control step goes to `intent.csv` beside the standard files (written
 //! in the writer's work folder, so it appears with the recording, atomically).
 
@@ -57,6 +58,8 @@ pub fn simulate_recording(
     let ticks = (cfg.duration_s * crate::config::GAZE_HZ as f64).round() as u64;
     let mut next_frame = 0u64;
     let mut last_report = 0i64;
+    let mut imu = crate::imu::ImuSynth::new(cfg.seed);
+    let mut imu_buf = Vec::new();
     while world.tick() < ticks {
         // Physics and gaze first, so the frame shows this tick's state.
         let sample = world.step_gaze();
@@ -122,6 +125,12 @@ pub fn simulate_recording(
             last_report = t_ns;
         }
         w.gaze(&sample)?;
+        if let Some(pose) = world.sample_pose() {
+            imu.push(t_ns, &pose, &mut imu_buf);
+            for s in imu_buf.drain(..) {
+                w.imu(&s)?;
+            }
+        }
         let p = world.ego_pos();
         w.position(&Position {
             t_ns,

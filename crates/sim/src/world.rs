@@ -77,6 +77,8 @@ pub struct World {
     phys_t: f64,
     tick: u64,
     steps: u64,
+    /// The camera pose the latest gaze sample was made with.
+    sample_pose: Option<CameraPose>,
 }
 
 /// The latent-intent model of a configuration: its settings, its gaze world and its own
@@ -154,6 +156,7 @@ impl World {
             phys_t: 0.0,
             tick: 0,
             steps: 0,
+            sample_pose: None,
             cfg,
         }
     }
@@ -341,12 +344,19 @@ impl World {
             look: self.look,
         };
         let sample = self.gaze.tick(t_ns, dt, &ctx);
+        self.sample_pose = Some(pose);
         let yaw = self
             .gaze
             .target_point(&ctx)
             .map(|q| (q[1] - ego.pos.y).atan2(q[0] - ego.pos.x));
         self.head.update(&ego, yaw, dt);
         sample
+    }
+
+    /// The camera pose the latest [`World::step_gaze`] sample was seen through (the head's pose
+    /// at that sample's time; None before the first).
+    pub fn sample_pose(&self) -> Option<CameraPose> {
+        self.sample_pose
     }
 
     /// The controller's intent at each control step since the last call, (time ns, intent).

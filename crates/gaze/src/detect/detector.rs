@@ -35,11 +35,13 @@ impl Stage {
     }
 
     /// Adds one differentiated sample. I-VT compensates its velocity for head motion when
-    /// `head` holds the scene flow (and the projection it needs); I-DT ignores the velocity.
+    /// `head` holds the scene flow (and the projection it needs) and adds the head's rotation
+    /// when `imu` holds it (gaze in world); I-DT ignores the velocity.
     fn push(
         &mut self,
         params: &Params,
         head: Option<(&SceneFlow, &Projection)>,
+        imu: Option<&HeadRotation>,
         pt: Point,
         vel: Velocity,
         sink: &mut Sink,
@@ -47,6 +49,7 @@ impl Stage {
         match self {
             Stage::Ivt(ivt) => {
                 let vel = head.map_or(vel, |(flow, proj)| flow.compensate(proj, &pt, vel));
+                let vel = imu.map_or(vel, |h| h.compensate(&pt, vel));
                 ivt.push(params, pt, vel, sink);
             }
             Stage::Idt(idt) => idt.push(params, pt, sink),
@@ -106,9 +109,10 @@ impl Detector {
         }
     }
 
-    /// Adds the head's rotation (from the IMU) to the eye-in-head displacements, so that the
-    /// adaptive detector classifies gaze-in-world movements ([`crate::imu`]). The streaming
-    /// I-VT and I-DT ignore it.
+    /// Adds the head's rotation (from the IMU) to the eye-in-head movement, so that the detector
+    /// classifies gaze-in-world movements ([`crate::imu`]): the I-VT thresholds gaze-in-world
+    /// velocities (estimate its noise with the same rotation, [`super::estimate_noise_with`]),
+    /// the adaptive detector works on the gaze-in-world trace. I-DT ignores it.
     pub fn with_head(mut self, head: HeadRotation) -> Self {
         self.head = Some(head);
         self
@@ -182,7 +186,8 @@ impl Detector {
     fn differentiate(&mut self, pt: Option<Point>, sink: &mut Sink) {
         let (params, stage) = (&self.params, &mut self.stage);
         let head = self.flow.as_ref().map(|f| (f, &self.proj));
-        let mut feed = |q: Point, v: Velocity| stage.push(params, head, q, v, sink);
+        let imu = self.head.as_ref();
+        let mut feed = |q: Point, v: Velocity| stage.push(params, head, imu, q, v, sink);
         match pt {
             Some(pt) => self.diff.push(pt, &mut feed),
             None => self.diff.end_segment(&mut feed),

@@ -37,7 +37,7 @@ mod segment;
 pub use detector::Detector;
 pub use events::EventBuilder;
 pub use label::{Label, Labelled};
-pub use noise::{estimate_noise, estimate_noise_flow, Noise};
+pub use noise::{estimate_noise, estimate_noise_flow, estimate_noise_with, Noise};
 pub use params::{Method, Params, Threshold, DEFAULT_SAMPLE_INTERVAL_NS};
 pub use pursuit::PursuitParams;
 pub use remodnav::RemodnavParams;
@@ -111,7 +111,8 @@ pub fn label_samples(
     label_samples_head(samples, proj, params, None)
 }
 
-/// [`label_samples`] with the head's rotation (adaptive detector: gaze-in-world velocities).
+/// [`label_samples`] with the head's rotation: gaze-in-world velocities (I-VT, its noise
+/// estimated on them too) or trace (adaptive detector).
 pub fn label_samples_head(
     samples: &[Sample],
     proj: Projection,
@@ -119,8 +120,10 @@ pub fn label_samples_head(
     head: Option<crate::imu::HeadRotation>,
 ) -> (Vec<Label>, Vec<EyeEvent>) {
     let ok = || samples.iter().map(|s| Ok::<_, ()>(*s));
-    let noise = match params.method.resolve(&proj) {
-        Method::Ivt => estimate_noise(ok(), &proj, &params).unwrap_or(None),
+    let noise = match (params.method.resolve(&proj), params.threshold) {
+        (Method::Ivt, Threshold::Adaptive { .. }) => {
+            estimate_noise_with(ok(), &proj, &params, None, head.as_ref()).unwrap_or(None)
+        }
         _ => None,
     };
     let mut det = Detector::new(params, proj, noise);
@@ -382,6 +385,94 @@ mod tests {
         .unwrap()
         .unwrap();
         assert!(noise.sigma_h > 1.0 && noise.sigma_h < 100.0, "{noise:?}");
+    }
+
+    /// 200 Hz, 0.1°/px, y = 0: the eye fixates a world point at 0°, makes a 15° saccade at
+    /// 1 s (30 ms) to a world point at 15° and holds it. The head sways ±3° at 0.9 Hz throughout
+    /// and, after the gaze shift, turns 15° to the right in 0.5 s (minimum jerk, peak 56 °/s), as
+    /// heads catch up with the eyes; the eye counter-rotates in the head (VOR). Returns the
+    /// eye-in-head samples, the true labels (fixation / saccade) and the head's IMU stream
+    /// (Neon's axes, 110 Hz).
+    fn vor_case() -> (Vec<Sample>, Vec<Label>, crate::imu::HeadRotation) {
+        use std::f64::consts::PI;
+        let mj = |x: f64| {
+            let x = x.clamp(0.0, 1.0);
+            x * x * x * (10.0 - 15.0 * x + 6.0 * x * x)
+        };
+        let mj_rate = |x: f64| {
+            if (0.0..=1.0).contains(&x) {
+                30.0 * x * x * (1.0 - x) * (1.0 - x)
+            } else {
+                0.0
+            }
+        };
+        let head = |t: f64| 3.0 * (2.0 * PI * 0.9 * t).sin() + 15.0 * mj((t - 1.05) / 0.5);
+        let head_rate = |t: f64| {
+            3.0 * 2.0 * PI * 0.9 * (2.0 * PI * 0.9 * t).cos()
+                + 15.0 / 0.5 * mj_rate((t - 1.05) / 0.5)
+        };
+        let world = |t: f64| 15.0 * mj((t - 1.0) / 0.03);
+        let mut seed = 7u64;
+        let mut r = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 33) as f64 / (1u64 << 31) as f64) - 0.5
+        };
+        let (mut s, mut truth) = (vec![], vec![]);
+        for i in 0..600i64 {
+            let t = i as f64 * 0.005;
+            // Uniform noise of ±0.15° (σ 0.09°).
+            let eye = world(t) - head(t) + 0.3 * r();
+            s.push(Sample::new(i * DT, Some((eye * 10.0, 0.3 * r() * 10.0))));
+            truth.push(if (1.0..1.03).contains(&t) {
+                Label::Saccade
+            } else {
+                Label::Fixation
+            });
+        }
+        let imu: Vec<gazenav_data::ImuSample> = (0..330i64)
+            .map(|k| {
+                let t_ns = k * 1_000_000_000 / 110;
+                let w = crate::imu::camera_to_neon_imu([0.0, head_rate(t_ns as f64 * 1e-9), 0.0]);
+                gazenav_data::ImuSample {
+                    t_ns,
+                    gyro_dps: w.map(|x| x as f32),
+                    acc_g: [0.0, 0.0, 1.0],
+                    quat_wxyz: [1.0, 0.0, 0.0, 0.0],
+                }
+            })
+            .collect();
+        (
+            s,
+            truth,
+            crate::imu::HeadRotation::from_neon_imu(&imu).unwrap(),
+        )
+    }
+
+    #[test]
+    fn imu_compensation_keeps_a_vor_fixation_whole() {
+        let (s, truth, head) = vor_case();
+        let proj = || Projection::DegPerPx(0.1);
+        let p = ivt();
+        let (plain, ev0) = label_samples_head(&s, proj(), p.clone(), None);
+        let (comp, ev1) = label_samples_head(&s, proj(), p, Some(head));
+        let k = |l: &[Label], c: Label| crate::eval::kappa(l, &truth, c);
+        let sac = |e: &[EyeEvent]| kinds(e, EventKind::Saccade).len();
+        // Eye in head, the head turn's counter-rotation is as fast as a small saccade and breaks
+        // the second fixation; gaze in world, there is one saccade between two fixations.
+        assert!(sac(&ev0) >= 2, "{ev0:?}");
+        assert_eq!(sac(&ev1), 1, "{ev1:?}");
+        assert_eq!(kinds(&ev1, EventKind::Fixation).len(), 2, "{ev1:?}");
+        let (f0, f1) = (k(&plain, Label::Fixation), k(&comp, Label::Fixation));
+        let (s0, s1) = (k(&plain, Label::Saccade), k(&comp, Label::Saccade));
+        eprintln!(
+            "VOR case: fixation κ {f0:.3} → {f1:.3}, saccade κ {s0:.3} → {s1:.3}, saccades {} → {}",
+            sac(&ev0),
+            sac(&ev1)
+        );
+        assert!(f1 > f0 + 0.1 && f1 > 0.9, "fixation κ {f0} → {f1}");
+        assert!(s1 > s0 && s1 > 0.7, "saccade κ {s0} → {s1}");
     }
 
     #[test]

@@ -4,6 +4,7 @@ use super::params::Params;
 use super::segment::{Segmenter, Step};
 use crate::angles::Projection;
 use crate::headmotion::SceneFlow;
+use crate::imu::HeadRotation;
 use crate::samples::Sample;
 use crate::velocity::{Differentiator, Point, Velocity};
 
@@ -34,6 +35,18 @@ pub fn estimate_noise_flow<E>(
     params: &Params,
     flow: Option<&SceneFlow>,
 ) -> Result<Option<Noise>, E> {
+    estimate_noise_with(samples, proj, params, flow, None)
+}
+
+/// [`estimate_noise`] of the velocities the detector thresholds: compensated by the scene flow
+/// `flow` and/or made gaze-in-world with the head's rotation `head` (each when given).
+pub fn estimate_noise_with<E>(
+    samples: impl IntoIterator<Item = Result<Sample, E>>,
+    proj: &Projection,
+    params: &Params,
+    flow: Option<&SceneFlow>,
+    head: Option<&HeadRotation>,
+) -> Result<Option<Noise>, E> {
     let mut d = Differentiator::new(params.half_window_ms);
     let (mut hh, mut ha, mut vh, mut va) = (
         LogHist::new(),
@@ -44,6 +57,7 @@ pub fn estimate_noise_flow<E>(
     let mut seg = Segmenter::new(params.max_gap_ms);
     let mut add = |q: Point, v: Velocity| {
         let v = flow.map_or(v, |f| f.compensate(proj, &q, v));
+        let v = head.map_or(v, |h| h.compensate(&q, v));
         if v.h.is_finite() && v.v.is_finite() {
             hh.add(v.h);
             ha.add(v.h.abs());
