@@ -5,7 +5,7 @@
 #![allow(missing_docs)]
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
-use gazenav_gaze::{detect, estimate_noise, Params, Projection, Sample, Threshold};
+use gazenav_gaze::{detect, estimate_noise, Method, Params, Projection, Sample, Threshold};
 
 const N: usize = 200_000;
 
@@ -26,7 +26,10 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("ivt");
     g.throughput(Throughput::Elements(N as u64));
     g.sample_size(20);
+    // The I-VT explicitly: `Method::Auto` resolves to the REMoDNaV-style detector for a
+    // constant degrees per pixel (examples/speed.rs times that one).
     let fixed = Params {
+        method: Method::Ivt,
         threshold: Threshold::Fixed(30.0),
         ..Params::default()
     };
@@ -57,7 +60,10 @@ fn bench(c: &mut Criterion) {
             )
         });
     });
-    let adaptive = Params::default();
+    let adaptive = Params {
+        method: Method::Ivt,
+        ..Params::default()
+    };
     g.bench_function("adaptive_two_pass", |b| {
         b.iter(|| {
             let noise =

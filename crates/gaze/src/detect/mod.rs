@@ -482,5 +482,19 @@ mod tests {
             h.add(x);
         }
         assert!((h.median().unwrap() - 2.0).abs() < 0.002);
+        // Counting a value and its magnitude at once is the same as counting them apart.
+        let (mut a, mut b, mut c, mut d) = (
+            LogHist::new(),
+            LogHist::new(),
+            LogHist::new(),
+            LogHist::new(),
+        );
+        for x in [-3.0, 1.0, 0.0, 2e-4, -7.5, 10.0, 100.0, -0.2] {
+            LogHist::add_signed_abs(&mut a, &mut b, x);
+            c.add(x);
+            d.add(f64::abs(x));
+        }
+        assert_eq!((a.median(), b.median()), (c.median(), d.median()));
+        assert_eq!(b.median().map(|m| (m - 1.0).abs() < 0.002), Some(true));
     }
 }

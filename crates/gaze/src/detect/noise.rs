@@ -59,10 +59,8 @@ pub fn estimate_noise_with<E>(
         let v = flow.map_or(v, |f| f.compensate(proj, &q, v));
         let v = head.map_or(v, |h| h.compensate(&q, v));
         if v.h.is_finite() && v.v.is_finite() {
-            hh.add(v.h);
-            ha.add(v.h.abs());
-            vh.add(v.v);
-            va.add(v.v.abs());
+            LogHist::add_signed_abs(&mut hh, &mut ha, v.h);
+            LogHist::add_signed_abs(&mut vh, &mut va, v.v);
         }
     };
     for s in samples {
@@ -124,6 +122,7 @@ impl LogHist {
         Self::LO * ((b as f64 + 0.5) * Self::STEP.ln_1p()).exp()
     }
     /// Counts one value.
+    #[cfg(test)]
     pub(super) fn add(&mut self, x: f64) {
         self.n += 1;
         if x.abs() < Self::LO {
@@ -134,6 +133,25 @@ impl LogHist {
             self.neg[Self::bin(-x)] += 1;
         }
     }
+    /// Counts `x` in `signed` and |x| in `abs`, computing the bin once (the same as
+    /// `signed.add(x); abs.add(x.abs())`).
+    pub(super) fn add_signed_abs(signed: &mut LogHist, abs: &mut LogHist, x: f64) {
+        signed.n += 1;
+        abs.n += 1;
+        if x.abs() < Self::LO {
+            signed.zero += 1;
+            abs.zero += 1;
+            return;
+        }
+        let b = Self::bin(x.abs());
+        if x > 0.0 {
+            signed.pos[b] += 1;
+        } else {
+            signed.neg[b] += 1;
+        }
+        abs.pos[b] += 1;
+    }
+
     /// The median to the bin's resolution (values under 1e-3 in magnitude count as 0); None
     /// when empty.
     pub(super) fn median(&self) -> Option<f64> {
