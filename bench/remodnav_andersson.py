@@ -1,10 +1,18 @@
 """REMoDNaV 1.1.2 on the Andersson 2017 dev set: per-sample label CSVs for gazenav's evaluate
-example (--labels), and the time REMoDNaV takes (preproc + classification) on the same samples."""
+example (--labels), and the time REMoDNaV takes (preproc + classification) on the same samples.
+
+    python bench/remodnav_andersson.py SRC DST [--true-rate]
+
+By default every file is classified at 500 Hz, as the dataset's README reference does. Three files
+(UH47_img_Europe, UH47_video_BergoDalbana, UL47_img_konijntjes) have 5 ms timestamps (200 Hz);
+`--true-rate` gives REMoDNaV each file's rate from the median timestamp step instead (files
+without timestamps: 500 Hz), as gazenav's detector does."""
 import sys, os, glob, time, logging
 import numpy as np
 from remodnav.clf import EyegazeClassifier
 logging.disable(logging.WARNING)
 src, dst = sys.argv[1], sys.argv[2]
+true_rate = '--true-rate' in sys.argv[3:]
 MAP = {'FIXA': 'fixation', 'PURS': 'pursuit', 'SACC': 'saccade', 'ISAC': 'saccade',
        'HPSO': 'pso', 'LPSO': 'pso', 'IHPS': 'pso', 'ILPS': 'pso'}
 total, n = 0.0, 0
@@ -16,7 +24,10 @@ for f in sorted(glob.glob(os.path.join(src, '*.csv'))):
     ok = np.where(~miss)[0]
     a, b = ok[0], ok[-1] + 1
     lab = np.array(['other'] * len(x), dtype=object)
-    clf = EyegazeClassifier(px2deg=0.030923, sampling_rate=500.0)
+    sr = 500.0
+    if true_rate and np.isfinite(d['t_us']).sum() > 2:
+        sr = float(round(1e6 / np.nanmedian(np.diff(d['t_us']))))
+    clf = EyegazeClassifier(px2deg=0.030923, sampling_rate=sr)
     t0 = time.perf_counter()
     data = np.rec.fromarrays([x[a:b].copy(), y[a:b].copy()], names='x,y')
     try:
@@ -34,7 +45,7 @@ for f in sorted(glob.glob(os.path.join(src, '*.csv'))):
     total += time.perf_counter() - t0
     n += len(x)
     for e in ev:
-        s, t = int(round(e['start_time'] * 500)), int(round(e['end_time'] * 500))
+        s, t = int(round(e['start_time'] * sr)), int(round(e['end_time'] * sr))
         lab[a + s:a + t] = MAP[e['label']]
     with open(os.path.join(dst, os.path.basename(f)), 'w') as o:
         o.write('t_ns,x_px,y_px,label\n')

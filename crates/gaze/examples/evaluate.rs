@@ -2,7 +2,8 @@
 //!
 //! ```text
 //! cargo run --release -p gazenav-gaze --example evaluate -- DIR --deg-per-px D
-//!     [--interval-us 2000] [--method remodnav|ivt|idt] [--labels PRED_DIR] [--write OUT_DIR]
+//!     [--interval-us 2000] [--index-time] [--method remodnav|ivt|idt] [--labels PRED_DIR]
+//!     [--write OUT_DIR]
 //! ```
 //!
 //! Prints, per file and pooled over all samples, Cohen's κ of fixation, saccade, PSO and pursuit
@@ -11,6 +12,9 @@
 //! `--labels PRED_DIR` scores another tool's labels instead of running a detector: PRED_DIR holds
 //! one labelled CSV per input file, same name (columns `t_ns` or `t_us`, `x_px`, `y_px`,
 //! `label`). `--write OUT_DIR` writes the detector's labels there, one CSV per file.
+//! `--index-time` ignores the files' timestamps and takes every file as sampled at
+//! `--interval-us` (REMoDNaV's reference protocol on Andersson's files: 500 Hz for all, although
+//! three of them have 5 ms timestamps).
 
 use gazenav_gaze::eval::{event_counts, kappa, read_labelled, stimulus, EventCounts, CLASSES};
 use gazenav_gaze::{label_samples, Label, Method, Params, Projection};
@@ -21,6 +25,7 @@ struct Args {
     dir: PathBuf,
     deg_per_px: f64,
     interval_ns: i64,
+    index_time: bool,
     method: Method,
     labels: Option<PathBuf>,
     write: Option<PathBuf>,
@@ -34,6 +39,7 @@ fn args() -> Result<Args, String> {
     let mut method = Method::Remodnav;
     let mut labels = None;
     let mut write = None;
+    let mut index_time = false;
     while let Some(x) = a.next() {
         let mut val = |name: &str| a.next().ok_or(format!("{name} needs a value"));
         match x.as_str() {
@@ -47,6 +53,7 @@ fn args() -> Result<Args, String> {
             "--method" => method = val("--method")?.parse().map_err(|e| format!("{e}"))?,
             "--labels" => labels = Some(PathBuf::from(val("--labels")?)),
             "--write" => write = Some(PathBuf::from(val("--write")?)),
+            "--index-time" => index_time = true,
             _ if x.starts_with("--") => return Err(format!("unknown option {x}")),
             _ => dir = Some(PathBuf::from(x)),
         }
@@ -55,6 +62,7 @@ fn args() -> Result<Args, String> {
         dir: dir.ok_or("usage: evaluate DIR --deg-per-px D [--method M] [--labels DIR]")?,
         deg_per_px: deg_per_px.ok_or("--deg-per-px D is required")?,
         interval_ns,
+        index_time,
         method,
         labels,
         write,
@@ -109,10 +117,15 @@ fn main() {
     let mut nsamples = 0;
     for f in &files {
         let name = f.file_name().unwrap().to_string_lossy().to_string();
-        let r = read_labelled(f, a.interval_ns).unwrap_or_else(|e| {
+        let mut r = read_labelled(f, a.interval_ns).unwrap_or_else(|e| {
             eprintln!("{e}");
             std::process::exit(1)
         });
+        if a.index_time {
+            for (i, s) in r.samples.iter_mut().enumerate() {
+                s.t_ns = i as i64 * a.interval_ns;
+            }
+        }
         let det: Vec<Label> = match &a.labels {
             Some(d) => {
                 let p = read_labelled(&d.join(&name), a.interval_ns).unwrap_or_else(|e| {
