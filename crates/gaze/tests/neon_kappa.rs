@@ -83,3 +83,53 @@ fn idt_kappa_is_reported() {
         assert!(k.is_finite() && k > -1.0 && k <= 1.0, "I-DT kappa {k}");
     }
 }
+
+/// The path `gazenav events DATASET` takes: Neon's recordings imported into the recording format,
+/// detected with the recording's own IMU stream (`imu.csv`) when it has one. Figures for
+/// docs/gaze.md: fixation κ against the imported Neon fixations, eye in head and gaze in world.
+#[test]
+fn imported_neon_recordings_use_their_imu_by_default() {
+    use gazenav_gaze::eval::{kappa, recording_labels};
+    let d = tempfile::tempdir().unwrap();
+    // (`neon_multipart_recording` is not imported: its worn_200hz.raw holds one record more than
+    // gaze_200hz.time has timestamps, which the native importer rejects; its IMU is only in the
+    // protobuf `extimu` stream anyway.)
+    for name in ["gaze/neon_demo_recording_csv", "gaze/neon_demo_recording"] {
+        let src = gazenav_testkit::shared_data!(name);
+        let dir = gazenav_data::import::import_neon(
+            &src,
+            d.path(),
+            &gazenav_data::import::ImportOptions {
+                id: Some(name.replace('/', "-")),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let rec = gazenav_data::Recording::open(dir).unwrap();
+        let has_imu = !rec.imu().unwrap().is_empty();
+        let plain = recording_labels(&rec, Params::default(), false).unwrap();
+        let world = recording_labels(&rec, Params::default(), true).unwrap();
+        assert_eq!(world.imu, has_imu, "{name}");
+        let count = |l: &[Label], c: Label| {
+            l.iter()
+                .zip(l.iter().skip(1))
+                .filter(|(a, b)| **a != c && **b == c)
+                .count()
+                + usize::from(l.first() == Some(&c))
+        };
+        let (k0, k1) = (
+            kappa(&plain.detected, &plain.reference, Label::Fixation),
+            kappa(&world.detected, &world.reference, Label::Fixation),
+        );
+        eprintln!(
+            "{name}: IMU {has_imu}, {} samples; fixations {} → {}, saccades {} → {}; fixation κ vs Neon {k0:.3} → {k1:.3}",
+            plain.detected.len(),
+            count(&plain.detected, Label::Fixation),
+            count(&world.detected, Label::Fixation),
+            count(&plain.detected, Label::Saccade),
+            count(&world.detected, Label::Saccade),
+        );
+        assert!(has_imu, "{name}: the demo has an IMU stream");
+        assert!(k1 >= 0.70, "{name}: default with the IMU, κ {k1}");
+    }
+}
