@@ -3,10 +3,13 @@
 //!
 //! ```text
 //! cargo run --release -p gazenav-gaze --example sim_kappa -- DATASET [--method auto|ivt|remodnav|idt]
+//!     [--pursuit-as-fixation]
 //! ```
 //!
 //! Prints per recording and pooled over all samples Cohen's κ of fixation and of saccade (each
-//! against all other labels), eye in head (no IMU) and gaze in world (IMU).
+//! against all other labels), eye in head (no IMU) and gaze in world (IMU). The simulator's
+//! "fixation" is foveating a target, moving or not; `--pursuit-as-fixation` scores detected
+//! pursuit as fixation accordingly.
 
 use gazenav_data::open_dataset;
 use gazenav_gaze::eval::{kappa, recording_labels};
@@ -16,8 +19,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
     let mut dir = None;
     let mut method = Method::Auto;
+    let mut merge = false;
     while let Some(a) = args.next() {
         match a.as_str() {
+            "--pursuit-as-fixation" => merge = true,
             "--method" => method = args.next().ok_or("--method needs a value")?.parse()?,
             _ if a.starts_with("--") => return Err(format!("unknown option {a}").into()),
             _ => dir = Some(std::path::PathBuf::from(a)),
@@ -38,7 +43,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for rec in open_dataset(&dir)? {
         let mut k = [0.0; 4];
         for (j, use_imu) in [false, true].into_iter().enumerate() {
-            let l = recording_labels(&rec, params.clone(), use_imu)?;
+            let mut l = recording_labels(&rec, params.clone(), use_imu)?;
+            if merge {
+                for d in &mut l.detected {
+                    if *d == Label::Pursuit {
+                        *d = Label::Fixation;
+                    }
+                }
+            }
             if use_imu && !l.imu {
                 return Err(format!("{}: no IMU stream", rec.meta.id).into());
             }
