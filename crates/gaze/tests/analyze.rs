@@ -10,7 +10,7 @@ use std::path::Path;
 const W: u32 = 160;
 const H: u32 = 120;
 
-/// 4 s of walking along +x at `speed`; gaze alternates 300 ms on a pedestrian box, 30 ms saccade,
+/// 4 s of walking along +x at `speed`; gaze alternates 300 ms on a pedestrian box, 80 ms saccade,
 /// 300 ms off it; one pedestrian 2 m ahead, 0.5 m to the left, walking +x and drifting left.
 fn write_recording(ds: &Path, id: &str, scenario: Scenario, speed: f64) {
     let cam = Camera::pinhole_fov(W, H, 90.0, 73.74);
@@ -64,16 +64,18 @@ fn write_recording(ds: &Path, id: &str, scenario: Scenario, speed: f64) {
     let (on, off) = ((80.0, 60.0), (20.0, 100.0));
     let mut t = 0;
     while t <= dur_ns {
-        let phase = (t / 1_000_000) % 660;
+        // 80 ms saccades: the 72 px (40°) shift then peaks near 500 °/s, on the main sequence;
+        // a 30 ms one (1350 °/s) would exceed the adaptive detector's 1000 °/s artefact limit.
+        let phase = (t / 1_000_000) % 760;
         let p = match phase {
             0..300 => on,
-            300..330 => {
-                let a = (phase - 300) as f64 / 30.0;
+            300..380 => {
+                let a = (phase - 300) as f64 / 80.0;
                 (on.0 + a * (off.0 - on.0), on.1 + a * (off.1 - on.1))
             }
-            330..630 => off,
+            380..680 => off,
             _ => {
-                let a = (phase - 630) as f64 / 30.0;
+                let a = (phase - 680) as f64 / 80.0;
                 (off.0 + a * (on.0 - off.0), off.1 + a * (on.1 - off.1))
             }
         };
@@ -112,9 +114,9 @@ fn analyze_writes_table1_coupling_and_plots() {
         "{f:?}"
     );
     assert_eq!(f.people_mean, 1.0);
-    // Half the fixations are on the pedestrian; 2 saccades per 660 ms cycle ≈ 3.0 Hz.
+    // Half the fixations are on the pedestrian; 2 saccades per 760 ms cycle ≈ 2.6 Hz.
     assert!((f.on_people_pct - 50.0).abs() < 15.0, "{f:?}");
-    assert!((f.saccade_hz - 2.0 / 0.66).abs() < 0.6, "{f:?}");
+    assert!((f.saccade_hz - 2.0 / 0.76).abs() < 0.6, "{f:?}");
     assert!(f.dispersion_px > 0.0 && f.dispersion_px < 40.0, "{f:?}");
     let total = &r.rows[3];
     assert!((total.time_min - 0.2).abs() < 1e-3);
@@ -150,6 +152,59 @@ fn analyze_writes_table1_coupling_and_plots() {
     assert!(std::fs::read_to_string(out.join("table1.md"))
         .unwrap()
         .contains("| Following |"));
+    // The event table agrees with Table 1's saccade rate; the camera default (I-VT) makes no
+    // PSO or pursuit; fixations last about their 300 ms (± the differentiator's window).
+    let e = &r.event_rows[0];
+    assert_eq!(e.name, "following");
+    assert_eq!(e.kinds[1].kind, "saccade");
+    assert!((e.kinds[1].rate_hz - f.saccade_hz).abs() < 1e-12, "{e:?}");
+    assert_eq!((e.kinds[2].count, e.kinds[3].count), (0, 0), "{e:?}");
+    assert!((e.kinds[0].median_ms - 300.0).abs() < 40.0, "{e:?}");
+    assert!(out.join("event_stats.csv").exists() && out.join("event_stats.json").exists());
+}
+
+#[test]
+fn event_statistics_count_every_kind_including_pso_and_pursuit() {
+    use gazenav_data::{EventKind, EyeEvent};
+    let d = tempfile::tempdir().unwrap();
+    let ds = d.path().join("ds");
+    write_recording(&ds, "p1", Scenario::Following, 1.2);
+    let rec = gazenav_data::open_dataset(&ds).unwrap().remove(0);
+    let ms = 1_000_000i64;
+    let ev = |kind, id, a: i64, b: i64| EyeEvent {
+        kind,
+        id,
+        start_ns: a * ms,
+        end_ns: b * ms,
+        point: None,
+    };
+    let events = [
+        ev(EventKind::Fixation, 1, 0, 300),
+        ev(EventKind::Saccade, 1, 300, 340),
+        ev(EventKind::Pso, 1, 340, 360),
+        ev(EventKind::Fixation, 2, 360, 560),
+        ev(EventKind::Pursuit, 1, 600, 1000),
+        ev(EventKind::Pursuit, 2, 1000, 1600),
+        ev(EventKind::Blink, 1, 2000, 2150),
+    ];
+    gazenav_gaze::output::write_events(&rec, &events).unwrap();
+    let out = d.path().join("report");
+    let r = analyze(&ds, &out, &AnalyzeOptions::default()).unwrap();
+    assert_eq!(r.detected, 0, "the stored events are used");
+    let k = &r.event_rows[0].kinds;
+    let names: Vec<&str> = k.iter().map(|k| k.kind.as_str()).collect();
+    assert_eq!(names, ["fixation", "saccade", "pso", "pursuit", "blink"]);
+    let counts: Vec<usize> = k.iter().map(|k| k.count).collect();
+    assert_eq!(counts, [2, 1, 1, 2, 1]);
+    assert!((k[0].mean_ms - 250.0).abs() < 1e-9 && (k[0].median_ms - 250.0).abs() < 1e-9);
+    assert!((k[3].mean_ms - 500.0).abs() < 1e-9, "{k:?}");
+    // 4 s of gaze: the pursuits cover 1 s = 25 %, at 0.5 Hz.
+    assert!((k[3].time_pct - 25.0).abs() < 1e-9 && (k[3].rate_hz - 0.5).abs() < 1e-9);
+    let md = std::fs::read_to_string(out.join("event_stats.md")).unwrap();
+    assert!(
+        md.contains("| following | pursuit | 2 | 0.50 | 500 | 500 | 25.0 |"),
+        "{md}"
+    );
 }
 
 #[test]

@@ -1,5 +1,6 @@
 //! The streaming detector: exclusion, segmenting, differentiation and the I-VT or I-DT stage.
 
+use super::batch::label_batch;
 use super::idt::Idt;
 use super::ivt::{Criterion, Ivt};
 use super::label::{Label, Labelled, Sink};
@@ -9,6 +10,7 @@ use super::params::{Method, Params, DEFAULT_SAMPLE_INTERVAL_NS};
 use super::segment::{Segmenter, Step};
 use crate::angles::Projection;
 use crate::headmotion::SceneFlow;
+use crate::imu::HeadRotation;
 use crate::samples::Sample;
 use crate::velocity::{Differentiator, Point, Velocity};
 
@@ -19,6 +21,8 @@ enum Stage {
     Ivt(Ivt),
     /// Dispersion threshold.
     Idt(Idt),
+    /// The adaptive detector: every sample is held until the end ([`super::batch`]).
+    Batch(Vec<Sample>),
 }
 
 impl Stage {
@@ -26,15 +30,18 @@ impl Stage {
         match params.method {
             Method::Ivt => Stage::Ivt(Ivt::new(Criterion::new(params.threshold, noise))),
             Method::Idt => Stage::Idt(Idt::default()),
+            Method::Remodnav | Method::Auto => Stage::Batch(vec![]),
         }
     }
 
     /// Adds one differentiated sample. I-VT compensates its velocity for head motion when
-    /// `head` holds the scene flow (and the projection it needs); I-DT ignores the velocity.
+    /// `head` holds the scene flow (and the projection it needs) and adds the head's rotation
+    /// when `imu` holds it (gaze in world); I-DT ignores the velocity.
     fn push(
         &mut self,
         params: &Params,
         head: Option<(&SceneFlow, &Projection)>,
+        imu: Option<&HeadRotation>,
         pt: Point,
         vel: Velocity,
         sink: &mut Sink,
@@ -42,9 +49,11 @@ impl Stage {
         match self {
             Stage::Ivt(ivt) => {
                 let vel = head.map_or(vel, |(flow, proj)| flow.compensate(proj, &pt, vel));
+                let vel = imu.map_or(vel, |h| h.compensate(&pt, vel));
                 ivt.push(params, pt, vel, sink);
             }
             Stage::Idt(idt) => idt.push(params, pt, sink),
+            Stage::Batch(_) => {}
         }
     }
 
@@ -53,6 +62,7 @@ impl Stage {
         match self {
             Stage::Ivt(ivt) => ivt.end_segment(params, end, sink),
             Stage::Idt(idt) => idt.end_segment(params, end, sink),
+            Stage::Batch(_) => {}
         }
     }
 }
@@ -74,13 +84,16 @@ pub struct Detector {
     excluded: Option<Label>,
     /// Scene flow for head-motion compensation (I-VT), if any.
     flow: Option<SceneFlow>,
+    /// Head rotation from an IMU for gaze-in-world velocities (adaptive detector), if any.
+    head: Option<HeadRotation>,
 }
 
 impl Detector {
     /// A detector with the given settings and pixel → angle projection; `noise` is the estimate
     /// an adaptive threshold needs ([`super::estimate_noise`]; ignored by a fixed threshold;
     /// without it an adaptive threshold falls back to 30 °/s).
-    pub fn new(params: Params, proj: Projection, noise: Option<Noise>) -> Self {
+    pub fn new(mut params: Params, proj: Projection, noise: Option<Noise>) -> Self {
+        params.method = params.method.resolve(&proj);
         Detector {
             diff: Differentiator::new(params.half_window_ms),
             stage: Stage::new(&params, noise),
@@ -92,7 +105,17 @@ impl Detector {
             run: 0,
             excluded: None,
             flow: None,
+            head: None,
         }
+    }
+
+    /// Adds the head's rotation (from the IMU) to the eye-in-head movement, so that the detector
+    /// classifies gaze-in-world movements ([`crate::imu`]): the I-VT thresholds gaze-in-world
+    /// velocities (estimate its noise with the same rotation, [`super::estimate_noise_with`]),
+    /// the adaptive detector works on the gaze-in-world trace. I-DT ignores it.
+    pub fn with_head(mut self, head: HeadRotation) -> Self {
+        self.head = Some(head);
+        self
     }
 
     /// Compensates I-VT velocities for head motion with the recording's scene flow
@@ -105,6 +128,10 @@ impl Detector {
     /// Adds the next sample; labelled samples are passed to `out` in time order as soon as their
     /// label is final.
     pub fn push(&mut self, s: &Sample, out: &mut dyn FnMut(Labelled)) {
+        if let Stage::Batch(buf) = &mut self.stage {
+            buf.push(*s);
+            return;
+        }
         if let Some(l) = self.seg.last() {
             if s.t_ns > l {
                 self.last_dt = s.t_ns - l;
@@ -159,7 +186,8 @@ impl Detector {
     fn differentiate(&mut self, pt: Option<Point>, sink: &mut Sink) {
         let (params, stage) = (&self.params, &mut self.stage);
         let head = self.flow.as_ref().map(|f| (f, &self.proj));
-        let mut feed = |q: Point, v: Velocity| stage.push(params, head, q, v, sink);
+        let imu = self.head.as_ref();
+        let mut feed = |q: Point, v: Velocity| stage.push(params, head, imu, q, v, sink);
         match pt {
             Some(pt) => self.diff.push(pt, &mut feed),
             None => self.diff.end_segment(&mut feed),
@@ -201,6 +229,10 @@ impl Detector {
 
     /// Ends the stream: labels every remaining sample.
     pub fn finish(mut self, out: &mut dyn FnMut(Labelled)) {
+        if let Stage::Batch(buf) = &self.stage {
+            label_batch(buf, &self.proj, &self.params, self.head.as_ref(), out);
+            return;
+        }
         if let Some(l) = self.seg.finish() {
             self.end_segment(l + self.last_dt, out);
         }

@@ -4,6 +4,7 @@ use super::params::Params;
 use super::segment::{Segmenter, Step};
 use crate::angles::Projection;
 use crate::headmotion::SceneFlow;
+use crate::imu::HeadRotation;
 use crate::samples::Sample;
 use crate::velocity::{Differentiator, Point, Velocity};
 
@@ -34,6 +35,18 @@ pub fn estimate_noise_flow<E>(
     params: &Params,
     flow: Option<&SceneFlow>,
 ) -> Result<Option<Noise>, E> {
+    estimate_noise_with(samples, proj, params, flow, None)
+}
+
+/// [`estimate_noise`] of the velocities the detector thresholds: compensated by the scene flow
+/// `flow` and/or made gaze-in-world with the head's rotation `head` (each when given).
+pub fn estimate_noise_with<E>(
+    samples: impl IntoIterator<Item = Result<Sample, E>>,
+    proj: &Projection,
+    params: &Params,
+    flow: Option<&SceneFlow>,
+    head: Option<&HeadRotation>,
+) -> Result<Option<Noise>, E> {
     let mut d = Differentiator::new(params.half_window_ms);
     let (mut hh, mut ha, mut vh, mut va) = (
         LogHist::new(),
@@ -44,11 +57,10 @@ pub fn estimate_noise_flow<E>(
     let mut seg = Segmenter::new(params.max_gap_ms);
     let mut add = |q: Point, v: Velocity| {
         let v = flow.map_or(v, |f| f.compensate(proj, &q, v));
+        let v = head.map_or(v, |h| h.compensate(&q, v));
         if v.h.is_finite() && v.v.is_finite() {
-            hh.add(v.h);
-            ha.add(v.h.abs());
-            vh.add(v.v);
-            va.add(v.v.abs());
+            LogHist::add_signed_abs(&mut hh, &mut ha, v.h);
+            LogHist::add_signed_abs(&mut vh, &mut va, v.v);
         }
     };
     for s in samples {
@@ -110,6 +122,7 @@ impl LogHist {
         Self::LO * ((b as f64 + 0.5) * Self::STEP.ln_1p()).exp()
     }
     /// Counts one value.
+    #[cfg(test)]
     pub(super) fn add(&mut self, x: f64) {
         self.n += 1;
         if x.abs() < Self::LO {
@@ -120,6 +133,25 @@ impl LogHist {
             self.neg[Self::bin(-x)] += 1;
         }
     }
+    /// Counts `x` in `signed` and |x| in `abs`, computing the bin once (the same as
+    /// `signed.add(x); abs.add(x.abs())`).
+    pub(super) fn add_signed_abs(signed: &mut LogHist, abs: &mut LogHist, x: f64) {
+        signed.n += 1;
+        abs.n += 1;
+        if x.abs() < Self::LO {
+            signed.zero += 1;
+            abs.zero += 1;
+            return;
+        }
+        let b = Self::bin(x.abs());
+        if x > 0.0 {
+            signed.pos[b] += 1;
+        } else {
+            signed.neg[b] += 1;
+        }
+        abs.pos[b] += 1;
+    }
+
     /// The median to the bin's resolution (values under 1e-3 in magnitude count as 0); None
     /// when empty.
     pub(super) fn median(&self) -> Option<f64> {
