@@ -612,6 +612,12 @@ impl Recording {
 
     /// Loads scene frame `index` as RGB, from the image sequence or the MP4.
     pub fn frame_image(&self, index: u32) -> Result<image::RgbImage> {
+        if self.meta.is_imageless(index) {
+            return Err(DataError::file(
+                self.path(files::META),
+                format!("frame {index} has a timestamp but no image (imageless_frames)"),
+            ));
+        }
         match &self.meta.video {
             Some(VideoRef::Images { dir, ext }) => {
                 let path = self.dir.join(dir).join(format!("{index:06}.{ext}"));

@@ -27,8 +27,10 @@ pub struct Summary {
     pub scenario: String,
     /// Span of the frame (else gaze) timestamps, seconds.
     pub duration_s: f64,
-    /// Number of scene frames.
+    /// Number of scene frames (timestamps), with or without an image.
     pub frames: usize,
+    /// Frames that have a timestamp but no image (`meta.json` `imageless_frames`).
+    pub imageless_frames: usize,
     /// Mean frame rate, (frames − 1) / span: the median interval would mislead for clocks that
     /// alternate intervals (the simulator's frames fall on 5 ms ticks, 30 or 35 ms apart).
     pub fps: f64,
@@ -60,6 +62,8 @@ pub struct Summary {
     pub width: u32,
     /// Scene camera image height, px.
     pub height: u32,
+    /// What the importer noticed (`meta.json` `warnings`).
+    pub warnings: Vec<String>,
 }
 
 /// Median of successive differences (0 for fewer than two values).
@@ -126,6 +130,7 @@ pub fn summarize(rec: &Recording) -> Result<Summary> {
             span(&gaze_t)
         },
         frames: frames.len(),
+        imageless_frames: rec.meta.imageless_count(),
         fps: if frames.len() > 1 {
             (frames.len() - 1) as f64 / span(&frames)
         } else {
@@ -150,5 +155,6 @@ pub fn summarize(rec: &Recording) -> Result<Summary> {
         cy: c.cy,
         width: c.width,
         height: c.height,
+        warnings: rec.meta.warnings.clone(),
     })
 }

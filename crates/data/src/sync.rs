@@ -3,7 +3,8 @@
 //!
 //! Per step k at `t_k = t_0 + k / rate`:
 //! - **frame**: the nearest frame in time; flagged as a gap if it is further than one median
-//!   frame interval away (a dropped frame or the video ended);
+//!   frame interval away (a dropped frame or the video ended), or if that frame has no image
+//!   (`meta.json` `imageless_frames`, [`synchronise`] only);
 //! - **gaze**: the mean of the valid samples (point present, worn, not in a blink) in the step's
 //!   window `[t_k − Δ/2, t_k + Δ/2)`, Δ = 1 / rate; a gap (with its reason) if there are none;
 //! - **position**: linear interpolation between the two bracketing position samples, a gap if
@@ -81,7 +82,15 @@ pub fn synchronise(rec: &Recording, cfg: &SyncConfig) -> Result<Vec<Step>> {
     let frames = rec.frames()?;
     let gaze = rec.gaze()?;
     let positions = rec.positions()?;
-    Ok(synchronise_streams(&frames, &gaze, &positions, cfg))
+    let mut steps = synchronise_streams(&frames, &gaze, &positions, cfg);
+    // A frame without an image (a Neon part whose video is missing) keeps its time span in the
+    // steps but is a frame gap: nothing downstream may try to decode it.
+    for s in &mut steps {
+        if s.frame.is_some_and(|i| rec.meta.is_imageless(i)) {
+            s.frame = None;
+        }
+    }
+    Ok(steps)
 }
 
 /// Synchronises streams already in memory (sorted by time).

@@ -103,6 +103,11 @@ pub struct Meta {
     /// What the importer noticed.
     #[serde(default)]
     pub warnings: Vec<String>,
+    /// Frames that have a timestamp but no image, as inclusive `[first, last]` index ranges
+    /// (e.g. a Neon part whose scene video is missing). Absent in `meta.json` when empty, so
+    /// recordings written before the field existed read as "every frame has its image".
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub imageless_frames: Vec<[u32; 2]>,
 }
 
 impl Meta {
@@ -125,7 +130,24 @@ impl Meta {
             video: None,
             source: serde_json::Value::Null,
             warnings: vec![],
+            imageless_frames: vec![],
         }
+    }
+
+    /// Whether frame `index` is marked as having no image ([`Meta::imageless_frames`]).
+    pub fn is_imageless(&self, index: u32) -> bool {
+        self.imageless_frames
+            .iter()
+            .any(|&[a, b]| a <= index && index <= b)
+    }
+
+    /// Number of frames marked as having no image.
+    pub fn imageless_count(&self) -> usize {
+        self.imageless_frames
+            .iter()
+            .filter(|[a, b]| a <= b)
+            .map(|&[a, b]| (b - a) as usize + 1)
+            .sum()
     }
 }
 

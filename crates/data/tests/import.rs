@@ -207,16 +207,43 @@ fn raw_not_whole_records() {
     );
 }
 
+/// Two records more data than timestamps: beyond the trailing record a real device leaves
+/// (`TRAILING_RECORDS_TOLERATED`), so the files do not belong together.
 #[test]
 fn raw_time_length_mismatch() {
     let tmp = tempfile::tempdir().unwrap();
     let src = native_copy(tmp.path());
-    modify(&src.join("gaze_200hz.time"), |b| b.truncate(b.len() - 8));
+    modify(&src.join("gaze_200hz.time"), |b| b.truncate(b.len() - 16));
     expect_error(
         &src,
         &tmp.path().join("out"),
-        &["gaze_200hz.raw", "1788 records", "1787 timestamps"],
+        &[
+            "gaze_200hz.raw",
+            "1788 records",
+            "1786 timestamps",
+            "mismatch",
+        ],
     );
+}
+
+/// One trailing record without its timestamp (a part cut while writing) is read as Pupil Labs'
+/// loader reads it: the first min(len(time), len(data)) records, with a warning naming both.
+#[test]
+fn raw_time_one_trailing_record_is_dropped_with_a_warning() {
+    let tmp = tempfile::tempdir().unwrap();
+    let src = native_copy(tmp.path());
+    modify(&src.join("gaze_200hz.time"), |b| b.truncate(b.len() - 8));
+    let rec = import_one(&src, &tmp.path().join("ds"), &ImportOptions::default()).unwrap();
+    assert_eq!(rec.gaze().unwrap().len(), 1787);
+    let w: Vec<_> = rec
+        .meta
+        .warnings
+        .iter()
+        .filter(|w| w.contains("gaze_200hz.time holds 1787 timestamps"))
+        .collect();
+    assert_eq!(w.len(), 2, "gaze and worn against the shorter time: {w:?}");
+    assert!(w.iter().any(|w| w.contains("gaze_200hz.raw: 1788 records")));
+    assert!(w.iter().any(|w| w.contains("worn_200hz.raw: 1788 records")));
 }
 
 fn set_time(b: &mut [u8], i: usize, t: i64) {

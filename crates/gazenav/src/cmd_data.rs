@@ -189,7 +189,7 @@ pub fn inspect(a: InspectArgs) -> anyhow::Result<()> {
         "{:<38} {:>10} {:>8} {:>7} {:>7} {:>8} {:>5} {:>5} {:>5} {:>5} {:>18} {:>9} {:>9} {:>9} {:>9}",
         "id", "scenario", "dur [s]", "frames", "fps", "gaze", "Hz", "fix", "sacc", "blink", "gaps g/inv/f/p", "fx", "fy", "cx", "cy"
     );
-    for s in rows {
+    for s in &rows {
         println!(
             "{:<38} {:>10} {:>8.2} {:>7} {:>7.2} {:>8} {:>5.0} {:>5} {:>5} {:>5} {:>18} {:>9.2} {:>9.2} {:>9.2} {:>9.2}",
             s.id,
@@ -208,6 +208,14 @@ pub fn inspect(a: InspectArgs) -> anyhow::Result<()> {
             s.cx,
             s.cy
         );
+    }
+    for s in &rows {
+        if s.imageless_frames > 0 {
+            println!("{}: {} frames without image", s.id, s.imageless_frames);
+        }
+        for w in &s.warnings {
+            println!("{}: warning: {w}", s.id);
+        }
     }
     Ok(())
 }

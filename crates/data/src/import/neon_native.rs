@@ -28,6 +28,14 @@ pub fn is_native(dir: &Path) -> bool {
 
 /// The `STEM psN.EXT` parts of a stream, sorted by N.
 pub fn parts(dir: &Path, stem: &str, ext: &str) -> Vec<PathBuf> {
+    numbered_parts(dir, stem, ext)
+        .into_iter()
+        .map(|(_, p)| p)
+        .collect()
+}
+
+/// The `STEM psN.EXT` parts of a stream with their N, sorted by N.
+pub fn numbered_parts(dir: &Path, stem: &str, ext: &str) -> Vec<(u32, PathBuf)> {
     let prefix = format!("{stem} ps");
     let mut v: Vec<(u32, PathBuf)> = std::fs::read_dir(dir)
         .into_iter()
@@ -42,7 +50,7 @@ pub fn parts(dir: &Path, stem: &str, ext: &str) -> Vec<PathBuf> {
         })
         .collect();
     v.sort();
-    v.into_iter().map(|(_, p)| p).collect()
+    v
 }
 
 fn with_ext(p: &Path, ext: &str) -> PathBuf {
@@ -175,8 +183,13 @@ fn default_fixation_layout() -> Layout {
 }
 
 /// Reads `fixations ps*.raw`: (fixations, saccades), each numbered from 1 in order of start;
-/// fixation means get `offset` added.
-pub fn read_fixations(dir: &Path, offset: (f64, f64)) -> Result<(Vec<EyeEvent>, Vec<EyeEvent>)> {
+/// fixation means get `offset` added. What is tolerated (a trailing record without its
+/// timestamp) is added to `warnings`.
+pub fn read_fixations(
+    dir: &Path,
+    offset: (f64, f64),
+    warnings: &mut Vec<String>,
+) -> Result<(Vec<EyeEvent>, Vec<EyeEvent>)> {
     let layout = Layout::load_or(
         &dir.join("fixations.dtype"),
         default_fixation_layout(),
@@ -193,12 +206,10 @@ pub fn read_fixations(dir: &Path, offset: (f64, f64)) -> Result<(Vec<EyeEvent>, 
         let mut r = RawReader::open(&raw_path, layout.size())?;
         let time_path = with_ext(&raw_path, "time");
         if time_path.exists() {
-            check_lengths(
-                &raw_path,
-                r.len(),
-                &time_path,
-                super::raw::record_count(&time_path, 8)?,
-            )?;
+            let (n, warn) =
+                paired_length(&raw_path, r.len(), &time_path, record_count(&time_path, 8)?)?;
+            r.limit(n);
+            warnings.extend(warn);
         }
         while let Some((i, rec)) = r.next_record()? {
             let kind = layout.get_i64(rec, "event_type");
@@ -257,8 +268,8 @@ pub fn read_fixations(dir: &Path, offset: (f64, f64)) -> Result<(Vec<EyeEvent>, 
     ))
 }
 
-/// Reads `blinks ps*.raw`, numbered from 1.
-pub fn read_blinks(dir: &Path) -> Result<Vec<EyeEvent>> {
+/// Reads `blinks ps*.raw`, numbered from 1; what is tolerated is added to `warnings`.
+pub fn read_blinks(dir: &Path, warnings: &mut Vec<String>) -> Result<Vec<EyeEvent>> {
     use Scalar::*;
     let layout = Layout::load_or(
         &dir.join("blinks.dtype"),
@@ -272,6 +283,13 @@ pub fn read_blinks(dir: &Path) -> Result<Vec<EyeEvent>> {
     let mut out = vec![];
     for raw_path in parts(dir, "blinks", "raw") {
         let mut r = RawReader::open(&raw_path, layout.size())?;
+        let time_path = with_ext(&raw_path, "time");
+        if time_path.exists() {
+            let (n, warn) =
+                paired_length(&raw_path, r.len(), &time_path, record_count(&time_path, 8)?)?;
+            r.limit(n);
+            warnings.extend(warn);
+        }
         while let Some((i, rec)) = r.next_record()? {
             let (s, e) = (
                 layout.get_i64(rec, "start_timestamp_ns"),
@@ -361,11 +379,14 @@ fn import_gaze(
         }
         let mut raw = RawReader::open(&raw_path, layout.size())?;
         let mut time = TimeReader::open(&time_path)?;
-        check_lengths(&raw_path, raw.len(), &time_path, time.len())?;
+        let (mut n_part, warn) = paired_length(&raw_path, raw.len(), &time_path, time.len())?;
+        warn.into_iter().for_each(|m| w.warn(m));
         let mut worn = match &worn_path {
             Some(p) => {
                 let r = RawReader::open(p, 1)?;
-                check_lengths(p, r.len(), &time_path, time.len())?;
+                let (n, warn) = paired_length(p, r.len(), &time_path, time.len())?;
+                warn.into_iter().for_each(|m| w.warn(m));
+                n_part = n_part.min(n);
                 Some(r)
             }
             None => {
@@ -376,8 +397,10 @@ fn import_gaze(
                 None
             }
         };
+        raw.limit(n_part);
+        time.limit(n_part);
         while let Some((i, rec)) = raw.next_record()? {
-            let t = time.next_time()?.expect("length checked");
+            let t = time.next_time()?.expect("limited to the paired length");
             order
                 .check(t)
                 .map_err(|m| DataError::record(&time_path, i, format!("{m} (across parts)")))?;
@@ -386,7 +409,7 @@ fn import_gaze(
                 return Err(DataError::record(&raw_path, i, msg));
             }
             let is_worn = match worn.as_mut() {
-                Some(r) => r.next_record()?.expect("length checked").1[0] != 0,
+                Some(r) => r.next_record()?.expect("limited to the paired length").1[0] != 0,
                 None => true,
             };
             w.gaze(&GazeSample {
@@ -433,7 +456,16 @@ fn import_imu(dir: &Path, w: &mut RecordingWriter) -> Result<usize> {
     ];
     let layout = Layout::load_or(&dir.join("imu.dtype"), default, &names)?;
     let mut n = 0;
-    for raw_path in parts(dir, "imu", "raw") {
+    let imu_parts = parts(dir, "imu", "raw");
+    if imu_parts.is_empty() {
+        let ext = if parts(dir, "extimu", "raw").is_empty() {
+            ""
+        } else {
+            " (extimu ps*.raw, Neon's protobuf IMU, is not read)"
+        };
+        w.warn(format!("no imu ps*.raw: IMU absent{ext}"));
+    }
+    for raw_path in imu_parts {
         let mut r = RawReader::open(&raw_path, layout.size())?;
         let mut order = crate::error::MonotonicCheck::default();
         while let Some((i, rec)) = r.next_record()? {
@@ -459,7 +491,68 @@ fn import_imu(dir: &Path, w: &mut RecordingWriter) -> Result<usize> {
     Ok(n)
 }
 
+/// Writes the scene frame timestamps of every part, in part order, and attaches the scene video
+/// of the first part; marks the frames of every other part, and of a first part without video,
+/// as imageless (`meta.json` `imageless_frames`) with a warning naming the part. Returns the
+/// frames.
+///
+/// Only one video is attached because a GazeNav recording holds one scene video whose frame `i`
+/// is frame index `i`: the first part's video starts at index 0, a later part's would not.
+fn import_frames(dir: &Path, w: &mut RecordingWriter) -> Result<Vec<FrameStamp>> {
+    let frame_parts = numbered_parts(dir, SCENE_STEM, "time");
+    if frame_parts.is_empty() {
+        return Err(DataError::missing(
+            dir.join(format!("{SCENE_STEM} ps1.time")),
+            "scene frame timestamps",
+        ));
+    }
+    let mut frames = Vec::new();
+    for (k, (part, tp)) in frame_parts.iter().enumerate() {
+        let first = frames.len() as u32;
+        for t in TimeReader::read_all(tp)? {
+            let f = FrameStamp {
+                index: frames.len() as u32,
+                t_ns: t,
+            };
+            w.frame(f)?;
+            frames.push(f);
+        }
+        let count = frames.len() as u32 - first;
+        let video = tp.with_extension("mp4");
+        let has_video = video.exists();
+        if k == 0 && has_video {
+            super::attach_video(w, &video, count)?;
+            continue;
+        }
+        if count == 0 {
+            continue;
+        }
+        let range = format!("its {count} frames (index {first}–{})", first + count - 1);
+        w.warn(if has_video {
+            format!(
+                "scene video part {part} ({}) is not attached (one scene video per recording, the first part's): {range} have no image",
+                video.display()
+            )
+        } else {
+            format!(
+                "scene video part {part} ({}) is absent while its .time exists: {range} have no image",
+                video.display()
+            )
+        });
+        w.meta_mut()
+            .imageless_frames
+            .push([first, first + count - 1]);
+    }
+    Ok(frames)
+}
+
 /// Imports a native Neon recording into `dataset`; returns the recording's folder.
+///
+/// What a real device writes is tolerated as Pupil Labs' loader does, each with a warning in
+/// `meta.json` (and the log): a stream one record longer or shorter than its timestamps,
+/// absent fixation, blink, IMU or worn streams, scene video parts missing. What is broken stays
+/// an error: larger length mismatches, truncated records, timestamps that repeat or go back,
+/// non-finite values (docs/format.md, *Importing Neon native recordings*).
 pub fn import(dir: &Path, dataset: &Path, opts: &ImportOptions) -> Result<PathBuf> {
     let info = read_info(&dir.join("info.json"))?;
     let cam = read_calibration(&dir.join("calibration.bin"))?;
@@ -469,8 +562,15 @@ pub fn import(dir: &Path, dataset: &Path, opts: &ImportOptions) -> Result<PathBu
     } else {
         (0.0, 0.0)
     };
-    let (fix, sac) = read_fixations(dir, offset)?;
-    let blinks = read_blinks(dir)?;
+    let mut warnings = Vec::new();
+    if parts(dir, "fixations", "raw").is_empty() {
+        warnings.push("no fixations ps*.raw: no fixation or saccade events".to_string());
+    }
+    if parts(dir, "blinks", "raw").is_empty() {
+        warnings.push("no blinks ps*.raw: no blink events".to_string());
+    }
+    let (fix, sac) = read_fixations(dir, offset, &mut warnings)?;
+    let blinks = read_blinks(dir, &mut warnings)?;
 
     let id = opts.id.clone().unwrap_or_else(|| {
         if info.recording_id.is_empty() {
@@ -491,41 +591,10 @@ pub fn import(dir: &Path, dataset: &Path, opts: &ImportOptions) -> Result<PathBu
         "info": info.raw,
     });
     let mut w = RecordingWriter::create(dataset, meta)?;
-
-    let frame_times = parts(dir, SCENE_STEM, "time");
-    if frame_times.is_empty() {
-        return Err(DataError::missing(
-            dir.join(format!("{SCENE_STEM} ps1.time")),
-            "scene frame timestamps",
-        ));
+    for m in warnings {
+        w.warn(m);
     }
-    let mut frames = Vec::new();
-    for tp in &frame_times {
-        for t in TimeReader::read_all(tp)? {
-            let f = FrameStamp {
-                index: frames.len() as u32,
-                t_ns: t,
-            };
-            w.frame(f)?;
-            frames.push(f);
-        }
-    }
-    let index = frames.len() as u32;
-    let videos = parts(dir, SCENE_STEM, "mp4");
-    match videos.as_slice() {
-        [] => w.warn(format!(
-            "scene video {SCENE_STEM} ps1.mp4 is absent: frame timestamps only"
-        )),
-        [one] => super::attach_video(&mut w, one, index)?,
-        [first, ..] => {
-            w.warn(format!(
-                "{} scene video parts; only {} is attached",
-                videos.len(),
-                first.display()
-            ));
-            super::attach_video(&mut w, first, index)?;
-        }
-    }
+    let frames = import_frames(dir, &mut w)?;
     import_gaze(dir, opts.gaze_stream, &cam, &fix, &sac, &blinks, &mut w)?;
     write_events(&mut w, &fix, &sac, &blinks)?;
     import_imu(dir, &mut w)?;

@@ -205,6 +205,10 @@ impl RawReader {
     pub fn is_empty(&self) -> bool {
         self.count == 0
     }
+    /// Reads at most the first `n` records (the trailing ones are left unread).
+    pub fn limit(&mut self, n: usize) {
+        self.count = self.count.min(n);
+    }
     /// The next record and its index, or None at the end.
     pub fn next_record(&mut self) -> Result<Option<(usize, &[u8])>> {
         if self.index >= self.count {
@@ -240,6 +244,10 @@ impl TimeReader {
     pub fn is_empty(&self) -> bool {
         self.raw.is_empty()
     }
+    /// Reads at most the first `n` timestamps.
+    pub fn limit(&mut self, n: usize) {
+        self.raw.limit(n);
+    }
     /// The next timestamp, validated.
     pub fn next_time(&mut self) -> Result<Option<i64>> {
         let path = self.raw.path.clone();
@@ -265,16 +273,44 @@ impl TimeReader {
     }
 }
 
-/// Checks that a `.raw` and its `.time` hold the same number of records.
-pub fn check_lengths(raw: &Path, raw_n: usize, time: &Path, time_n: usize) -> Result<()> {
-    if raw_n != time_n {
-        return Err(DataError::file(
-            raw,
-            format!(
-                "{raw_n} records but {} holds {time_n} timestamps (length mismatch)",
-                time.display()
-            ),
-        ));
+/// How many records a data file and its timestamps may differ by and still be read (see
+/// [`paired_length`]).
+///
+/// One: every `worn` file of the real multi-part recording in `shared/data/gaze` (the 200 Hz one
+/// and each part) holds exactly one record more than its timestamps, as the device wrote it,
+/// while a larger difference means the files do not belong together (a part or a stream from
+/// another recording, a file cut far from its end) and stays an error.
+pub const TRAILING_RECORDS_TOLERATED: usize = 1;
+
+/// The number of records to read from a data file of `data_n` records paired with `time_n`
+/// timestamps, and the warning to record when they differ.
+///
+/// Pupil Labs' own loader (pl-neon-recording 2.1.6) pairs the first `min(time_n, data_n)` records
+/// of every stream whatever the difference; gazenav does the same, with a warning naming both
+/// files and both counts, when they differ by at most [`TRAILING_RECORDS_TOLERATED`], and refuses
+/// a larger mismatch naming the same.
+pub fn paired_length(
+    data: &Path,
+    data_n: usize,
+    time: &Path,
+    time_n: usize,
+) -> Result<(usize, Option<String>)> {
+    if data_n == time_n {
+        return Ok((data_n, None));
     }
-    Ok(())
+    let what = format!(
+        "{data_n} records but {} holds {time_n} timestamps",
+        time.display()
+    );
+    if data_n.abs_diff(time_n) > TRAILING_RECORDS_TOLERATED {
+        return Err(DataError::file(data, format!("{what} (length mismatch)")));
+    }
+    let n = data_n.min(time_n);
+    Ok((
+        n,
+        Some(format!(
+            "{}: {what}; the first {n} of each are paired, the unpaired trailing one is dropped (as Pupil Labs' loader does)",
+            data.display()
+        )),
+    ))
 }
