@@ -34,7 +34,20 @@ fn temp_beside(path: &Path) -> Result<tempfile::NamedTempFile> {
         .prefix(&format!(".{name}."))
         .suffix(".tmp")
         .tempfile_in(dir)
-        .map_err(|e| DataError::io(dir, e))
+        .map_err(|e| cannot_write(path, dir, e))
+}
+
+/// The error for a destination whose folder cannot take a new file: it names the destination
+/// (what the user asked to write) and says what is wrong with its folder, in one line.
+fn cannot_write(path: &Path, dir: &Path, e: std::io::Error) -> DataError {
+    let why = if dir.is_file() {
+        format!("{} is a file, not a folder", dir.display())
+    } else if !dir.exists() {
+        format!("folder {} does not exist", dir.display())
+    } else {
+        format!("cannot create a file in {}: {}", dir.display(), e.kind())
+    };
+    DataError::file(path, format!("cannot write: {why}"))
 }
 
 /// Writes `path` atomically with `fill`, which receives a buffered writer on the temporary file.
@@ -99,6 +112,12 @@ where
     fill(tmp.path())?;
     let old = dir.join(format!(".{name}.old-{}", std::process::id()));
     let had_old = dest.exists();
+    if had_old && !dest.is_dir() {
+        // Renaming a file aside would hand the user's file to the clean-up below.
+        return Err(
+            DataError::file(dest, "exists and is a file, not a folder: not replacing it").into(),
+        );
+    }
     if had_old {
         std::fs::rename(dest, &old).map_err(|e| DataError::io(dest, e))?;
     }

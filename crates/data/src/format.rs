@@ -119,8 +119,22 @@ impl RecordingWriter {
                 format!("invalid recording id {:?}", meta.id),
             ));
         }
+        if dataset.exists() && !dataset.is_dir() {
+            return Err(DataError::file(
+                dataset,
+                "is a file, not a dataset folder (give a folder to write the recording into)",
+            ));
+        }
         fs::create_dir_all(dataset).map_err(|e| DataError::io(dataset, e))?;
         let final_dir = dataset.join(&meta.id);
+        // `finish` replaces an older recording of the same id; anything else of that name is the
+        // user's and is refused before any work is done.
+        if final_dir.exists() && !final_dir.join(files::META).is_file() {
+            return Err(DataError::file(
+                &final_dir,
+                "exists and is not a GazeNav recording (no meta.json): not replacing it",
+            ));
+        }
         let tmp_dir = dataset.join(format!(".tmp-{}-{}", meta.id, std::process::id()));
         if tmp_dir.exists() {
             fs::remove_dir_all(&tmp_dir).map_err(|e| DataError::io(&tmp_dir, e))?;
@@ -643,6 +657,15 @@ pub fn open_dataset(dir: impl AsRef<Path>) -> Result<Vec<Recording>> {
     if dir.join(files::META).exists() {
         // A single recording given where a dataset was expected: treat it as a one-recording dataset.
         return Ok(vec![Recording::open(dir)?]);
+    }
+    if !dir.exists() {
+        return Err(DataError::file(dir, "does not exist"));
+    }
+    if !dir.is_dir() {
+        return Err(DataError::file(
+            dir,
+            "is a file, not a dataset or recording folder",
+        ));
     }
     let rd = fs::read_dir(dir).map_err(|e| DataError::io(dir, e))?;
     let mut recs = Vec::new();

@@ -60,7 +60,7 @@ pub fn label_file(samples: &Path, out: &Path, proj: Projection, params: Params) 
     let mut result: Option<Result<(Vec<EyeEvent>, Option<Noise>)>> = None;
     let mut per_label = [0usize; 4];
     let mut n = 0;
-    write_atomic(out, |w| {
+    let written = write_atomic(out, |w| {
         writeln!(w, "t_ns,label")?;
         let mut err: Option<std::io::Error> = None;
         let r = detect_file(samples, proj, params, |l| {
@@ -72,9 +72,20 @@ pub fn label_file(samples: &Path, out: &Path, proj: Projection, params: Params) 
                 }
             }
         });
+        // A refused input aborts the write, so the earlier labels file (if any) stays as it was
+        // instead of being replaced by a header-only one.
+        let refused = r.is_err();
         result = Some(r);
+        if refused {
+            return Err(std::io::Error::other("samples refused"));
+        }
         err.map_or(Ok(()), Err)
-    })?;
+    });
+    // The refusal's own error names the samples file and line; the write's is only its echo.
+    if let Some(Err(e)) = result {
+        return Err(e);
+    }
+    written?;
     let (events, noise) = result.expect("detection ran")?;
     Ok(Summary {
         samples: n,

@@ -64,6 +64,12 @@ pub enum MotError {
     },
 }
 
+/// The largest frame number accepted: 9¼ hours at 30 fps, where MOTChallenge's longest sequence
+/// has 3,315 frames. [`group_by_frame`] (and so SORT and the metrics) holds one entry per frame up
+/// to the largest, so without a bound a one-line file naming frame 111111117 made it allocate
+/// 2.7 GB (found by AFL++, `docs/fuzzing.md`); with it, at most 24 MB.
+pub const MAX_FRAME: u32 = 1_000_000;
+
 /// What kind of MOTChallenge file is being read; decides the checks and the default filter.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum MotKind {
@@ -143,11 +149,20 @@ pub fn parse_mot(
             vals[k] = v;
         }
         let (frame, id) = (vals[0], vals[1]);
-        if frame.fract() != 0.0 || frame < 1.0 || frame > f64::from(u32::MAX) {
+        if frame.fract() != 0.0 || frame < 1.0 {
             return Err(err(
                 lineno,
                 format!(
                     "frame must be a positive integer (frames are 1-based), found {}",
+                    fields[0]
+                ),
+            ));
+        }
+        if frame > f64::from(MAX_FRAME) {
+            return Err(err(
+                lineno,
+                format!(
+                    "frame {} is beyond the last frame gazenav reads ({MAX_FRAME})",
                     fields[0]
                 ),
             ));

@@ -34,6 +34,13 @@ fn malformed_lines_name_file_and_line() {
         ("1,2.5,10,20,30,40,1\n", 1, "id must be an integer"),
         ("1,1,10,20,-30,40,1\n", 1, "must not be negative"),
         ("1,1,10,20,inf,40,1\n", 1, "not finite"),
+        // AFL++'s crash (crates/fuzz/regressions/mot): a frame number this large made
+        // group_by_frame allocate 2.7 GB.
+        (
+            "111111117,-1,2.131,56.161,161.993,1\n",
+            1,
+            "beyond the last frame gazenav reads (1000000)",
+        ),
     ];
     for (bad, line_in_bad, what) in cases {
         // Put the bad line after two good ones so the reported line number is checked.

@@ -82,8 +82,14 @@ pub enum NeonLayout {
 
 /// Detects the Neon layout of a folder.
 pub fn detect_neon(dir: &Path) -> Result<NeonLayout> {
+    if !dir.exists() {
+        return Err(DataError::file(dir, "does not exist"));
+    }
     if !dir.is_dir() {
-        return Err(DataError::file(dir, "not a folder"));
+        return Err(DataError::file(
+            dir,
+            "is a file, not a folder (give the Neon recording folder or Cloud export folder)",
+        ));
     }
     if neon_native::is_native(dir) {
         Ok(NeonLayout::Native)
