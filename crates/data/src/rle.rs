@@ -29,6 +29,18 @@ pub enum RleError {
     /// A decoded run length below zero or above `u32::MAX`.
     #[error("invalid run length {0}")]
     RunLength(i64),
+    /// A run length of more than [`MAX_RUN_CHARS`] characters (pycocotools reads it into a C
+    /// `long` with a shift past its width, which is undefined there and overflowed here).
+    #[error("RLE run length longer than {MAX_RUN_CHARS} characters")]
+    Overlong,
+    /// A mask larger than [`MAX_PIXELS`]: decoding it would allocate that many bytes.
+    #[error("mask size {height}x{width} is larger than {MAX_PIXELS} pixels")]
+    TooLarge {
+        /// Mask height from `size`.
+        height: u32,
+        /// Mask width from `size`.
+        width: u32,
+    },
     /// The runs do not add up to the mask's `height × width` pixels.
     #[error("RLE covers {covered} pixels, size {height}x{width} needs {}", u64::from(*.height) * u64::from(*.width))]
     Size {
@@ -39,6 +51,22 @@ pub enum RleError {
         /// Mask width from `size`.
         width: u32,
     },
+}
+
+/// The most characters one run length may take: 12 × 5 bits hold any delta of two `u32` counts
+/// (34 bits with the sign) with room to spare, and keep the shift below 64 bits.
+pub const MAX_RUN_CHARS: usize = 12;
+
+/// The largest mask accepted, `height × width` pixels (an 8192 × 8192 image; Neon's scene camera
+/// is 1600 × 1200). A few bytes of RLE can claim any size, and [`Rle::decode`] allocates one byte
+/// per pixel, so without a bound a hostile `size` made a parser allocate gigabytes.
+pub const MAX_PIXELS: u64 = 1 << 26;
+
+fn check_size(height: u32, width: u32) -> Result<(), RleError> {
+    if u64::from(height) * u64::from(width) > MAX_PIXELS {
+        return Err(RleError::TooLarge { height, width });
+    }
+    Ok(())
 }
 
 /// The JSON form written to files: compressed string counts, as pycocotools.
@@ -222,6 +250,7 @@ impl Rle {
 
     /// Parses pycocotools' compressed string.
     pub fn from_string_counts(s: &str, height: u32, width: u32) -> Result<Rle, RleError> {
+        check_size(height, width)?;
         let bytes = s.as_bytes();
         let mut counts: Vec<u32> = Vec::new();
         let mut p = 0;
@@ -232,6 +261,9 @@ impl Rle {
             while more {
                 if p >= bytes.len() {
                     return Err(RleError::Truncated);
+                }
+                if k == MAX_RUN_CHARS {
+                    return Err(RleError::Overlong);
                 }
                 let c = bytes[p] as i64 - 48;
                 if !(0..64).contains(&c) {
@@ -283,6 +315,7 @@ impl Rle {
         match &j.counts {
             RleCounts::Compressed(s) => Rle::from_string_counts(s, h, w),
             RleCounts::Plain(c) => {
+                check_size(h, w)?;
                 let total: u64 = c.iter().map(|&c| c as u64).sum();
                 if total != h as u64 * w as u64 {
                     return Err(RleError::Size {
@@ -304,6 +337,48 @@ impl Rle {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// AFL++'s crash (crates/fuzz/regressions/coco_rle): 13 continuation characters shifted a
+    /// 5-bit group past bit 64 ("attempt to shift left with overflow").
+    #[test]
+    fn overlong_run_is_an_error() {
+        assert_eq!(
+            Rle::from_string_counts("`[[[[[[[[[[[[0", 0, 0),
+            Err(RleError::Overlong)
+        );
+        // Twelve characters are still read (and then fail as a run length beyond u32, not
+        // in the shift).
+        assert!(matches!(
+            Rle::from_string_counts("[[[[[[[[[[[0", 0, 0),
+            Err(RleError::RunLength(_))
+        ));
+    }
+
+    /// A few bytes may claim any mask size; decoding allocates one byte per pixel.
+    #[test]
+    fn masks_larger_than_max_pixels_are_refused() {
+        let huge = RleJson {
+            size: [65535, 65535],
+            counts: RleCounts::Plain(vec![65535 * 65535]),
+        };
+        assert!(matches!(
+            Rle::from_json(&huge),
+            Err(RleError::TooLarge {
+                height: 65535,
+                width: 65535
+            })
+        ));
+        assert!(matches!(
+            Rle::from_string_counts("0", 65535, 65535),
+            Err(RleError::TooLarge { .. })
+        ));
+        let ok = Rle::from_json(&RleJson {
+            size: [8192, 8192],
+            counts: RleCounts::Plain(vec![1 << 26]),
+        })
+        .unwrap();
+        assert_eq!(ok.area(), 0);
+    }
 
     #[test]
     fn round_trip_and_known_pycocotools_string() {
