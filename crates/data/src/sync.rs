@@ -82,6 +82,7 @@ pub fn synchronise(rec: &Recording, cfg: &SyncConfig) -> Result<Vec<Step>> {
     let frames = rec.frames()?;
     let gaze = rec.gaze()?;
     let positions = rec.positions()?;
+    check_span(rec, &frames, &positions, cfg)?;
     let mut steps = synchronise_streams(&frames, &gaze, &positions, cfg);
     // A frame without an image (a Neon part whose video is missing) keeps its time span in the
     // steps but is a frame gap: nothing downstream may try to decode it.
@@ -91,6 +92,46 @@ pub fn synchronise(rec: &Recording, cfg: &SyncConfig) -> Result<Vec<Step>> {
         }
     }
     Ok(steps)
+}
+
+/// The longest span [`synchronise`] resamples: a day, where a GazeNav recording is a walk of
+/// minutes and a Neon recording a few hours at most. The steps are held in memory (about 100 B
+/// each), so without a bound a recording whose timestamps jump by days (AFL++ found one, two
+/// frames 13 days apart) made it allocate 575 MB from a file of 9 KB.
+pub const MAX_SPAN_NS: i64 = 24 * 3600 * 1_000_000_000;
+
+/// Refuses a recording whose frames and positions overlap for longer than [`MAX_SPAN_NS`].
+fn check_span(
+    rec: &Recording,
+    frames: &[FrameStamp],
+    positions: &[Position],
+    cfg: &SyncConfig,
+) -> Result<()> {
+    let first = |a: Option<i64>, b: Option<i64>| a.into_iter().chain(b).max();
+    let last = |a: Option<i64>, b: Option<i64>| a.into_iter().chain(b).min();
+    let t0 = first(
+        frames.first().map(|f| f.t_ns),
+        positions.first().map(|p| p.t_ns),
+    );
+    let t1 = last(
+        frames.last().map(|f| f.t_ns),
+        positions.last().map(|p| p.t_ns),
+    );
+    if let (Some(t0), Some(t1)) = (t0, t1) {
+        let span = i128::from(t1) - i128::from(t0);
+        if span > i128::from(MAX_SPAN_NS) {
+            return Err(crate::error::DataError::file(
+                rec.path(crate::format::files::FRAMES),
+                format!(
+                    "frames (and positions) span {:.1} h, more than the {} h gazenav synchronises at {} Hz",
+                    span as f64 / 3.6e12,
+                    MAX_SPAN_NS / 3_600_000_000_000,
+                    cfg.rate_hz
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Synchronises streams already in memory (sorted by time).

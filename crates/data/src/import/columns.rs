@@ -149,7 +149,8 @@ impl ColumnCsv {
             return Ok(v);
         }
         match s.parse::<f64>() {
-            Ok(v) if v.is_finite() => Ok(v.round() as i64),
+            // Beyond ±2^63 the cast would saturate silently to another timestamp.
+            Ok(v) if v.is_finite() && v.abs() < 9.2e18 => Ok(v.round() as i64),
             _ => Err(self.error(format!(
                 "column {:?}: cannot parse timestamp {s:?}",
                 self.headers[i]

@@ -130,11 +130,22 @@ impl PositionsCsv {
         let mut order = MonotonicCheck::default();
         let mut n = 0;
         while c.next_row()? {
-            let t_ns = if self.unit == TimeUnit::Ns {
+            let raw = if self.unit == TimeUnit::Ns {
                 c.parse_ns(t)?
             } else {
-                (c.parse_finite(t)? * self.unit.ns_per_unit()).round() as i64
-            } + self.clock_offset_ns;
+                let ns = (c.parse_finite(t)? * self.unit.ns_per_unit()).round();
+                if ns.abs() >= 9.2e18 {
+                    return Err(c.error(format!("timestamp {ns:e} ns is beyond ±9.2e18 ns")));
+                }
+                ns as i64
+            };
+            // AFL++ found the plain `+` overflowing (a panic with overflow checks).
+            let t_ns = raw.checked_add(self.clock_offset_ns).ok_or_else(|| {
+                c.error(format!(
+                    "timestamp {raw} ns + clock offset {} ns is beyond ±9.2e18 ns",
+                    self.clock_offset_ns
+                ))
+            })?;
             order.check(t_ns).map_err(|m| c.error(m.to_string()))?;
             let p = Position {
                 t_ns,
