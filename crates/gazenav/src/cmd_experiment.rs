@@ -266,17 +266,19 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<()> {
 }
 
 /// `OUT/ade.png` and `OUT/ade.svg`: one bar per entry (mean ADE over seeds, ± sd, a dot per
-/// seed), coloured by family: baselines grey, CGL blue, foveated green, Gaze2Nav red, its
+/// seed; `/p` paper protocol, `/d` deployment), coloured by family: baselines grey, CGL blue, foveated green, Gaze2Nav red, its
 /// ablations and controls orange.
 fn ade_chart(t: &gazenav_train::experiment::Tables, out: &Path) -> anyhow::Result<()> {
     let bars: Vec<gazenav_viz::Bar> = t
         .rows
         .iter()
         .map(|r| gazenav_viz::Bar {
-            label: if r.protocol == "none" {
-                r.name.clone()
-            } else {
-                format!("{} ({})", r.name, r.protocol)
+            // Short labels (110 px per bar): `/p` paper protocol, `/d` deployment.
+            label: match r.protocol.as_str() {
+                "none" => r.name.clone(),
+                "paper" => format!("{}/p", r.name),
+                "deployment" => format!("{}/d", r.name),
+                p => format!("{}/{p}", r.name),
             },
             values: r.ade_per_seed.clone(),
             color: match r.name.as_str() {

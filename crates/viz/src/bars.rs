@@ -31,7 +31,8 @@ fn mean_sd(v: &[f64]) -> (f64, f64) {
 }
 
 /// Draws `bars` (left to right) under `title` with y-axis label `y_label`, as PNG and SVG.
-/// Bars without values are left out.
+/// Bars without values are left out; labels are written horizontally, 110 px per bar, so keep
+/// them to about 16 characters.
 pub fn bar_figure(
     title: &str,
     y_label: &str,
@@ -41,7 +42,7 @@ pub fn bar_figure(
 ) -> Result<(), String> {
     register_font();
     let bars: Vec<&Bar> = bars.iter().filter(|b| !b.values.is_empty()).collect();
-    let size = ((90 * bars.len() as u32).max(360) + 80, 420);
+    let size = ((110 * bars.len() as u32).max(360) + 80, 420);
     {
         let root = BitMapBackend::new(png, size).into_drawing_area();
         draw(root, title, y_label, &bars).map_err(|e| format!("{}: {e}", png.display()))?;
@@ -72,7 +73,7 @@ fn draw<DB: DrawingBackend>(
     let mut chart = ChartBuilder::on(&root)
         .caption(title, (FONT, 17))
         .margin(10)
-        .x_label_area_size(70)
+        .x_label_area_size(30)
         .y_label_area_size(60)
         .build_cartesian_2d(-0.5f64..(n as f64 - 0.5), 0f64..hi)?;
     chart
@@ -87,7 +88,7 @@ fn draw<DB: DrawingBackend>(
                 String::new()
             }
         })
-        .x_label_style((FONT, 11).into_font().transform(FontTransform::Rotate90))
+        .x_label_style((FONT, 10))
         .y_desc(y_label)
         .label_style((FONT, 12))
         .axis_desc_style((FONT, 13))

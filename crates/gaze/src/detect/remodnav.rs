@@ -195,6 +195,10 @@ pub(super) fn classify(x: &[f64], y: &[f64], sr: f64, p: &RemodnavParams) -> Vec
 }
 
 fn preprocess(x: &[f64], y: &[f64], sr: f64, p: &RemodnavParams) -> Trace {
+    // Window lengths never exceed the data: a hostile or mis-stamped file (samples 5 ns apart
+    // claim 200 MHz) would otherwise ask for windows of millions of samples per sample.
+    let len = x.len();
+    let n = |s: f64, sr: f64| n(s, sr).min(len);
     let (mut x, mut y) = (x.to_vec(), y.to_vec());
     spike_filter(&mut x);
     spike_filter(&mut y);
@@ -211,7 +215,15 @@ fn preprocess(x: &[f64], y: &[f64], sr: f64, p: &RemodnavParams) -> Trace {
     let w = n(p.savgol_s, sr);
     // REMoDNaV rejects even windows; at rates where 19 ms is an even sample count the next odd
     // one is used (e.g. 200 Hz: 3 samples).
-    let w = if w.is_multiple_of(2) { w + 1 } else { w };
+    let w = if !w.is_multiple_of(2) {
+        w
+    } else if w == 0 {
+        1
+    } else if w < len {
+        w + 1
+    } else {
+        w - 1
+    };
     let (x, y) = (savgol2(&x, w), savgol2(&y, w));
     let mut vel = speeds(&x, &y, sr);
     for i in 1..vel.len() {
@@ -287,7 +299,7 @@ impl Run<'_> {
         let len = self.t.vel.len();
         let (peak, _) = thresholds(&self.t.med_vel, self.p);
         let cands = find_peaks(&self.t.med_vel, peak);
-        let ctx = n(self.p.context_s, self.t.sr);
+        let ctx = n(self.p.context_s, self.t.sr).min(self.t.x.len());
         let sacs = self.detect_saccades(cands, 0, len, Some(ctx));
         self.events.extend(sacs.iter().copied());
         let mut sorted = sacs;
@@ -476,6 +488,16 @@ fn pso_end(win: &[f64], on: f64, peak: f64) -> Option<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Three samples 5 ns apart (a mis-stamped file: "200 MHz") finish at once instead of
+    /// asking for windows of millions of samples.
+    #[test]
+    fn absurd_rates_do_not_blow_up_the_windows() {
+        let t0 = std::time::Instant::now();
+        let x = [1.0, f64::NAN, f64::NAN];
+        let ev = classify(&x, &x, 2e8, &RemodnavParams::default());
+        assert!(t0.elapsed().as_secs_f64() < 5.0, "{ev:?}");
+    }
 
     #[test]
     fn thresholds_follow_the_noise() {
