@@ -5,6 +5,7 @@
 
 pub mod atomic;
 pub mod camera;
+pub mod checksum;
 pub mod error;
 pub mod format;
 pub mod import;

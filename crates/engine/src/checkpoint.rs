@@ -6,6 +6,14 @@
 //! checkpoint's name) is replaced atomically, and — when the epoch improved the validation
 //! metric — `DIR/best` too. Only then are checkpoints outside the [`Checkpoints`] policy removed,
 //! so a kill at any point leaves a complete latest checkpoint.
+//!
+//! # Checksums
+//! Each checkpoint folder holds a `SHA256SUMS` of its three files, and every weights file saved
+//! with [`save_model_atomic`] is listed in its folder's `SHA256SUMS`
+//! ([`gazenav_data::checksum`]). [`load_model`] checks a listed file first, so a truncated or
+//! corrupted file is an error naming it rather than weights read from garbage; on `--resume`,
+//! [`latest_checkpoint`] passes over a corrupted latest checkpoint (with a warning naming it)
+//! to the newest good one of the phase — hence two checkpoints are kept by default.
 
 use crate::error::EngineError;
 use crate::state::FitState;
@@ -21,7 +29,8 @@ use std::path::{Path, PathBuf};
 /// metric (as burn-train's `MetricCheckpointingStrategy`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Checkpoints {
-    /// How many of the most recent checkpoints to keep (at least 1).
+    /// How many of the most recent checkpoints to keep (at least 1; the default 2 leaves a
+    /// good one to resume from when the latest is corrupted).
     pub keep_last: usize,
     /// The validation metric (a key of the task's [`crate::Task::validate`]) whose lowest value
     /// marks the best checkpoint; `None`: no best checkpoint. An epoch without that metric counts
@@ -30,10 +39,10 @@ pub struct Checkpoints {
 }
 
 impl Default for Checkpoints {
-    /// The latest checkpoint only.
+    /// The latest two checkpoints.
     fn default() -> Self {
         Checkpoints {
-            keep_last: 1,
+            keep_last: 2,
             best_by: None,
         }
     }
@@ -53,13 +62,17 @@ pub fn save_model<M: Module>(m: &M, path: &Path) -> Result<(), EngineError> {
 }
 
 /// Saves weights atomically: under a unique temporary name in the same folder, flushed, then
-/// renamed over `path` (a reader never sees a partial file; [`gazenav_data::write_atomic_to_path`]).
+/// renamed over `path` (a reader never sees a partial file; [`gazenav_data::write_atomic_to_path`]);
+/// then records the file's SHA-256 in its folder's `SHA256SUMS`.
 pub fn save_model_atomic<M: Module>(m: &M, path: &Path) -> Result<(), EngineError> {
-    gazenav_data::write_atomic_to_path(path, |tmp| save_model(m, tmp))
+    gazenav_data::write_atomic_to_path(path, |tmp| save_model(m, tmp))?;
+    Ok(gazenav_data::checksum::record_sum(path)?)
 }
 
-/// Loads weights from `path` into `m`; every tensor must match.
+/// Loads weights from `path` into `m`; every tensor must match. A file listed in its folder's
+/// `SHA256SUMS` must match its sum (truncated or corrupted files are refused by name).
 pub fn load_model<M: Module>(mut m: M, path: &Path) -> Result<M, EngineError> {
+    gazenav_data::checksum::verify_sum(path)?;
     let mut store = BurnpackStore::from_file(path).auto_extension(false);
     let r = m
         .load_from(&mut store)
@@ -74,6 +87,35 @@ pub fn load_model<M: Module>(mut m: M, path: &Path) -> Result<M, EngineError> {
         ));
     }
     Ok(m)
+}
+
+/// The optimiser state as Burnpack bytes, the same for the same state in every process.
+///
+/// Burn's `ModuleOptimizer` lists its per-parameter state in `HashMap` order, which hashbrown
+/// seeds per process, so two identical states gave two different files. The state is read back
+/// and written again with its tensors sorted by name (names carry the parameter id, canonical by
+/// [`crate::ids`]); loading finds tensors by name, so the order changes nothing else. `path`
+/// only names the file in errors.
+pub fn optim_bytes(optim: &ModuleOptimizer, path: &Path) -> Result<Vec<u8>, EngineError> {
+    let err = |e: &dyn std::fmt::Display| {
+        EngineError::file(path, format!("serialising optimiser state: {e}"))
+    };
+    let bytes = optim.into_bytes().map_err(|e| err(&e))?;
+    let reader = burn_pack::Reader::from_bytes(bytes).map_err(|e| err(&e))?;
+    let metadata = reader.metadata().clone();
+    let scalars = reader.scalars().clone();
+    let mut tensors = reader.into_tensors().map_err(|e| err(&e))?;
+    tensors.sort_by(|a, b| a.name.cmp(&b.name));
+    let mut w = burn_pack::Writer::new(tensors);
+    for (k, v) in &metadata {
+        w = w.with_metadata(k, v);
+    }
+    for (k, v) in scalars {
+        w = w.with_scalar(&k, v);
+    }
+    let mut buf = vec![0u8; w.size().map_err(|e| err(&e))?];
+    w.write_into(&mut buf).map_err(|e| err(&e))?;
+    Ok(buf)
 }
 
 /// `ckpt-<phase>-<epoch>` → (phase, epoch).
@@ -99,11 +141,10 @@ pub(crate) fn save_checkpoint<M: Module>(
     gazenav_data::write_dir_atomic::<_, EngineError>(&dir.join(&name), |tmp| {
         save_model(model, &tmp.join("model.bpk"))?;
         let op = tmp.join("optim.bpk");
-        optim
-            .save(&op)
-            .map_err(|e| EngineError::file(&op, format!("saving optimiser state: {e}")))?;
+        std::fs::write(&op, optim_bytes(optim, &op)?).map_err(|e| EngineError::file(&op, e))?;
         std::fs::write(tmp.join("state.json"), &state)
             .map_err(|e| EngineError::file(tmp.join("state.json"), e))?;
+        gazenav_data::checksum::write_sums(tmp, &CHECKPOINT_FILES)?;
         Ok(())
     })?;
     write_atomic(&dir.join("latest"), name.as_bytes())?;
@@ -143,7 +184,20 @@ fn read_state(ck: &Path) -> Result<FitState, EngineError> {
     serde_json::from_slice(&bytes).map_err(|e| EngineError::file(&p, e))
 }
 
-/// The latest checkpoint in `dir` if it belongs to `phase`: its folder and state.
+/// The files of a checkpoint folder, all listed in its `SHA256SUMS`.
+const CHECKPOINT_FILES: [&str; 3] = ["model.bpk", "optim.bpk", "state.json"];
+
+/// A checkpoint folder whose files match its `SHA256SUMS` (a folder without a list, written
+/// before checksums, passes), and its state.
+fn checked(ck: &Path) -> Result<FitState, EngineError> {
+    gazenav_data::checksum::verify_sums(ck)?;
+    read_state(ck)
+}
+
+/// The checkpoint to resume `phase` from: the latest one in `dir` if it belongs to `phase` and
+/// is intact. A corrupted one (checksum mismatch, unreadable state) is passed over with a
+/// warning naming it, for the newest intact checkpoint of the phase; when there is none, the
+/// phase starts over (`None`), which replays it exactly.
 pub fn latest_checkpoint(
     dir: &Path,
     phase: usize,
@@ -151,9 +205,37 @@ pub fn latest_checkpoint(
     let Some(name) = read_name(&dir.join("latest")) else {
         return Ok(None);
     };
-    let ck = dir.join(name);
-    let st = read_state(&ck)?;
-    Ok((st.phase == phase).then_some((ck, st)))
+    let latest = dir.join(&name);
+    match checked(&latest) {
+        Ok(st) => return Ok((st.phase == phase).then_some((latest, st))),
+        Err(e) => log::warn!("not resuming from {}: {e}", latest.display()),
+    }
+    let mut older: Vec<(usize, PathBuf)> = std::fs::read_dir(dir)
+        .map_err(|e| EngineError::file(dir, e))?
+        .flatten()
+        .filter_map(|e| {
+            let n = e.file_name().to_string_lossy().to_string();
+            parse_name(&n)
+                .filter(|&(p, _)| p == phase && n != name)
+                .map(|(_, ep)| (ep, e.path()))
+        })
+        .collect();
+    older.sort_by_key(|c| std::cmp::Reverse(c.0));
+    for (_, ck) in older {
+        match checked(&ck) {
+            Ok(st) if st.phase == phase => {
+                log::warn!("resuming from the previous checkpoint {}", ck.display());
+                return Ok(Some((ck, st)));
+            }
+            Ok(_) => {}
+            Err(e) => log::warn!("not resuming from {}: {e}", ck.display()),
+        }
+    }
+    log::warn!(
+        "no intact checkpoint of phase {phase} in {}: starting the phase over",
+        dir.display()
+    );
+    Ok(None)
 }
 
 /// The weights of the best checkpoint in `dir` (see [`Checkpoints::best_by`]), if there is one.

@@ -7,11 +7,13 @@
 //! another's schedule, [`ScheduleSpan`], continues its streams too). That seed *is* the RNG
 //! state: a checkpoint stores the seed, phase, epoch and step, the weights and the optimiser
 //! state, so a resumed run replays exactly the epochs an uninterrupted run would. Burn's CPU
-//! kernels are deterministic for a fixed thread count.
+//! kernels give the same numbers at 1 and 2 threads (test `same_numbers_at_one_and_two_threads`),
+//! and parameter ids are canonical ([`crate::ids`]), so the weight files are byte-identical too.
 
 use crate::checkpoint::{latest_checkpoint, load_model, save_checkpoint, Checkpoints};
 use crate::clip::clip_grad_norm;
 use crate::error::EngineError;
+use crate::ids::canonical_param_ids;
 use crate::progress::Progress;
 use crate::schedule::Schedule;
 pub use crate::state::{EpochLog, FitState};
@@ -144,6 +146,7 @@ fn adamw(cfg: &FitConfig) -> AdamWConfig {
 }
 
 fn load_optim(cfg: &FitConfig, p: &Path) -> Result<ModuleOptimizer, EngineError> {
+    gazenav_data::checksum::verify_sum(p)?;
     adamw(cfg)
         .init()
         .load(p)
@@ -167,7 +170,12 @@ pub fn fit<T: Task>(
 ) -> Result<(T::Model, FitState), EngineError> {
     let mut optim = match cfg.span.as_ref().and_then(|s| s.load_optim.as_ref()) {
         Some(p) => load_optim(cfg, p)?,
-        None => adamw(cfg).init(),
+        None => {
+            // A fresh optimiser has no state keyed by the current ids, so they can become the
+            // model's own (the same in every run: byte-identical weight files).
+            model = canonical_param_ids(model);
+            adamw(cfg).init()
+        }
     };
     let mut st = FitState {
         phase,
@@ -293,10 +301,8 @@ pub fn fit<T: Task>(
         }
     }
     if let Some(p) = cfg.span.as_ref().and_then(|s| s.save_optim.as_ref()) {
-        let bytes = optim
-            .into_bytes()
-            .map_err(|e| EngineError::file(p, format!("serialising optimiser state: {e}")))?;
-        gazenav_data::write_atomic(p, &bytes)?;
+        gazenav_data::write_atomic(p, &crate::checkpoint::optim_bytes(&optim, p)?)?;
+        gazenav_data::checksum::record_sum(p)?;
     }
     Ok((model, st))
 }

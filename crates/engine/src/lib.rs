@@ -26,6 +26,7 @@ pub mod checkpoint;
 pub mod clip;
 pub mod error;
 pub mod fit;
+pub mod ids;
 pub mod progress;
 pub mod schedule;
 pub mod state;
@@ -40,5 +41,6 @@ pub use fit::{
     fit, init_seed, scalar, stream_seed, weights, EpochLog, FitConfig, FitState, Loss,
     ScheduleSpan, Task,
 };
+pub use ids::{canonical_param_ids, param_ids};
 pub use progress::{Bar, Progress, Quiet};
 pub use schedule::{Schedule, WarmupCosine};

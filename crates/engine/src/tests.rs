@@ -191,3 +191,61 @@ fn a_nan_loss_is_an_error_naming_epoch_and_batch() {
         "{msg}"
     );
 }
+
+/// Two runs with the same seed write byte-identical checkpoints: the parameter ids are the
+/// model's own ([`canonical_param_ids`]), unique per parameter, not Burn's random ones.
+#[test]
+fn same_seed_same_checkpoint_bytes() {
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let t = Regression::new();
+    let (ma, _) = run(&t, &cfg(2), a.path(), false).unwrap();
+    run(&t, &cfg(2), b.path(), false).unwrap();
+    let ids = param_ids(&ma);
+    assert_eq!(ids.len(), 2);
+    assert_ne!(ids[0], ids[1], "ids collide: {ids:?}");
+    for f in ["model.bpk", "optim.bpk", "state.json", "SHA256SUMS"] {
+        let read = |d: &Path| std::fs::read(d.join("ckpt-0-2").join(f)).unwrap();
+        let (fa, fb) = (read(a.path()), read(b.path()));
+        if f == "state.json" {
+            // Wall times differ; everything else must not.
+            let strip = |b: &[u8]| {
+                let mut v: serde_json::Value = serde_json::from_slice(b).unwrap();
+                for l in v["history"].as_array_mut().unwrap() {
+                    l["secs"] = 0.into();
+                }
+                v
+            };
+            assert_eq!(strip(&fa), strip(&fb));
+        } else if f != "SHA256SUMS" {
+            assert!(fa == fb, "{f} differs between two runs of one seed");
+        }
+    }
+}
+
+/// A truncated latest checkpoint is passed over for the previous one (kept by the default
+/// policy), and the resumed run still ends equal to an uninterrupted one.
+#[test]
+fn a_corrupted_latest_checkpoint_falls_back_to_the_previous() {
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let t = Regression::new();
+    let (ma, _) = run(&t, &cfg(4), a.path(), false).unwrap();
+    run(&t, &cfg(3), b.path(), false).unwrap();
+    let model = b.path().join("ckpt-0-3/model.bpk");
+    let bytes = std::fs::read(&model).unwrap();
+    std::fs::write(&model, &bytes[..bytes.len() / 2]).unwrap();
+    let e = checkpoint::load_model(Line::new(&Device::flex()), &model)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("model.bpk") && e.contains("truncated or corrupted"),
+        "{e}"
+    );
+    let (ck, st) = checkpoint::latest_checkpoint(b.path(), 0).unwrap().unwrap();
+    assert_eq!(
+        (ck.file_name().unwrap().to_str().unwrap(), st.epoch),
+        ("ckpt-0-2", 2)
+    );
+    let (mb, sb) = run(&t, &cfg(4), b.path(), true).unwrap();
+    assert_eq!(weights(&ma), weights(&mb));
+    assert_eq!(sb.history.len(), 4);
+}

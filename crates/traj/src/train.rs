@@ -292,7 +292,7 @@ pub fn train_windows(
         seed: cfg.seed,
         max_minutes: cfg.max_minutes,
         checkpoints: Checkpoints {
-            keep_last: 1,
+            keep_last: 2,
             best_by: Some("ade".into()),
         },
         ..FitConfig::new(cfg.epochs, cfg.lr)
