@@ -2,8 +2,8 @@
 //!
 //! ```text
 //! cargo run --release -p gazenav-gaze --example evaluate -- DIR --deg-per-px D
-//!     [--interval-us 2000] [--index-time] [--method remodnav|ivt|idt] [--labels PRED_DIR]
-//!     [--write OUT_DIR]
+//!     [--interval-us 2000] [--index-time] [--method remodnav|remodnav-larsson|ivt|idt]
+//!     [--larsson-piece] [--labels PRED_DIR] [--write OUT_DIR]
 //! ```
 //!
 //! Prints, per file and pooled over all samples, Cohen's κ of fixation, saccade, PSO and pursuit
@@ -14,10 +14,11 @@
 //! `label`). `--write OUT_DIR` writes the detector's labels there, one CSV per file.
 //! `--index-time` ignores the files' timestamps and takes every file as sampled at
 //! `--interval-us` (REMoDNaV's reference protocol on Andersson's files: 500 Hz for all, although
-//! three of them have 5 ms timestamps).
+//! three of them have 5 ms timestamps). `--larsson-piece` runs `remodnav-larsson` with Larsson et
+//! al.'s criteria on whole inter-saccadic pieces ([`gazenav_gaze::LarssonScope::Piece`]).
 
 use gazenav_gaze::eval::{event_counts, kappa, read_labelled, stimulus, EventCounts, CLASSES};
-use gazenav_gaze::{label_samples, Label, Method, Params, Projection};
+use gazenav_gaze::{label_samples, Label, LarssonParams, LarssonScope, Method, Params, Projection};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
@@ -29,6 +30,7 @@ struct Args {
     method: Method,
     labels: Option<PathBuf>,
     write: Option<PathBuf>,
+    larsson_piece: bool,
 }
 
 fn args() -> Result<Args, String> {
@@ -40,6 +42,7 @@ fn args() -> Result<Args, String> {
     let mut labels = None;
     let mut write = None;
     let mut index_time = false;
+    let mut larsson_piece = false;
     while let Some(x) = a.next() {
         let mut val = |name: &str| a.next().ok_or(format!("{name} needs a value"));
         match x.as_str() {
@@ -54,6 +57,7 @@ fn args() -> Result<Args, String> {
             "--labels" => labels = Some(PathBuf::from(val("--labels")?)),
             "--write" => write = Some(PathBuf::from(val("--write")?)),
             "--index-time" => index_time = true,
+            "--larsson-piece" => larsson_piece = true,
             _ if x.starts_with("--") => return Err(format!("unknown option {x}")),
             _ => dir = Some(PathBuf::from(x)),
         }
@@ -66,6 +70,7 @@ fn args() -> Result<Args, String> {
         method,
         labels,
         write,
+        larsson_piece,
     })
 }
 
@@ -105,10 +110,17 @@ fn main() {
         }
     };
     files.sort();
-    let params = Params {
+    let mut params = Params {
         method: a.method,
         ..Params::default()
     };
+    if a.larsson_piece {
+        params.method = Method::RemodnavLarsson;
+        params.remodnav.pursuit.larsson = Some(LarssonParams {
+            scope: LarssonScope::Piece,
+            ..LarssonParams::default()
+        });
+    }
     let mut groups: BTreeMap<&str, Group> = BTreeMap::new();
     let mut all = Group::default();
     println!("| file | stimulus | κ fix | κ sacc | κ PSO | κ pursuit | F1 fix | F1 sacc |");
@@ -224,7 +236,7 @@ fn main() {
     if a.labels.is_none() {
         eprintln!(
             "{} samples in {:.3} s (reading and detection) with {:?}",
-            nsamples, secs, a.method
+            nsamples, secs, params.method
         );
     }
 }

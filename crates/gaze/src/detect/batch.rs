@@ -3,8 +3,9 @@
 //! [`super::remodnav::classify`] → one label per input sample.
 
 use super::label::{Label, Labelled};
+use super::larsson::LarssonParams;
 use super::ms;
-use super::params::Params;
+use super::params::{Method, Params};
 use super::remodnav::{classify, Class};
 use crate::angles::Projection;
 use crate::imu::HeadRotation;
@@ -98,7 +99,11 @@ pub(super) fn label_batch(
     let dt = median_dt_ns(samples);
     let sr = 1e9 / dt as f64;
     let tr = trace(samples, proj, dt, head);
-    let events = classify(&tr.x, &tr.y, sr, &params.remodnav);
+    let mut rp = params.remodnav;
+    if params.method == Method::RemodnavLarsson && rp.pursuit.larsson.is_none() {
+        rp.pursuit.larsson = Some(LarssonParams::default());
+    }
+    let events = classify(&tr.x, &tr.y, sr, &rp);
     // Label and event number of each input sample (0 = none).
     let mut lab: Vec<(Label, u64)> = vec![(Label::Other, 0); samples.len()];
     for (k, e) in events.iter().enumerate() {

@@ -30,7 +30,7 @@ impl Stage {
         match params.method {
             Method::Ivt => Stage::Ivt(Ivt::new(Criterion::new(params.threshold, noise))),
             Method::Idt => Stage::Idt(Idt::default()),
-            Method::Remodnav | Method::Auto => Stage::Batch(vec![]),
+            Method::Remodnav | Method::RemodnavLarsson | Method::Auto => Stage::Batch(vec![]),
         }
     }
 

@@ -17,6 +17,10 @@ pub enum Method {
     /// Adaptive velocity thresholds with PSO and smooth pursuit, after REMoDNaV (the whole
     /// recording is held in memory).
     Remodnav,
+    /// [`Method::Remodnav`] with each fixation / pursuit segment relabelled by the spatial
+    /// criteria of Larsson et al. (2015) ([`super::LarssonParams`], the paper's thresholds unless
+    /// `remodnav.pursuit.larsson` holds others).
+    RemodnavLarsson,
     /// Velocity threshold, streaming.
     Ivt,
     /// Dispersion threshold.
@@ -29,9 +33,14 @@ impl std::str::FromStr for Method {
         match s.to_ascii_lowercase().as_str() {
             "auto" => Ok(Method::Auto),
             "remodnav" | "adaptive" => Ok(Method::Remodnav),
+            "remodnav-larsson" | "larsson" => Ok(Method::RemodnavLarsson),
             "ivt" | "i-vt" => Ok(Method::Ivt),
             "idt" | "i-dt" => Ok(Method::Idt),
-            _ => Err(UnknownName::new("method", s, "auto, remodnav, ivt, idt")),
+            _ => Err(UnknownName::new(
+                "method",
+                s,
+                "auto, remodnav, remodnav-larsson, ivt, idt",
+            )),
         }
     }
 }

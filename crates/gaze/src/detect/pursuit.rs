@@ -3,9 +3,11 @@
 //! 4 Hz, zero phase) so that only the slow component remains; runs whose speed exceeds the
 //! pursuit threshold (2 °/s), extended to the local minima around them and lasting ≥ 40 ms, are
 //! pursuit, the rest fixation; pieces shorter than 40 ms are absorbed by their neighbours
-//! (boundary in the middle of the gap).
+//! (boundary in the middle of the gap). With [`PursuitParams::larsson`] set, each of these
+//! segments is then relabelled by Larsson et al.'s (2015) spatial criteria ([`super::larsson`]).
 
 use super::filters::Butterworth;
+use super::larsson::{relabel, LarssonParams};
 use super::remodnav::{find_peaks, offset, onset, speeds, Class, Ev};
 
 /// Settings of the fixation / pursuit separation; [`Default`] gives REMoDNaV 1.1.2's.
@@ -19,6 +21,10 @@ pub struct PursuitParams {
     pub min_fixation_s: f64,
     /// Shortest pursuit, s.
     pub min_pursuit_s: f64,
+    /// Relabel REMoDNaV's fixation / pursuit segments by Larsson et al.'s (2015) dispersion,
+    /// consistency of direction, positional displacement and spatial range; None (REMoDNaV 1.1.2)
+    /// by default, set by [`super::Method::RemodnavLarsson`].
+    pub larsson: Option<LarssonParams>,
 }
 
 impl Default for PursuitParams {
@@ -28,13 +34,21 @@ impl Default for PursuitParams {
             lowpass_hz: 4.0,
             min_fixation_s: 0.04,
             min_pursuit_s: 0.04,
+            larsson: None,
         }
     }
 }
 
 /// Fixation and pursuit events of one interval (indices relative to it); none if it is shorter
-/// than a fixation.
-pub(super) fn fix_or_pursuit(x: &[f64], y: &[f64], sr: f64, p: &PursuitParams) -> Vec<Ev> {
+/// than a fixation. `x`, `y`: the smoothed positions (REMoDNaV's low-pass filter runs on them);
+/// `raw`: the same samples before smoothing, on which Larsson et al.'s criteria are computed.
+pub(super) fn fix_or_pursuit(
+    x: &[f64],
+    y: &[f64],
+    raw: (&[f64], &[f64]),
+    sr: f64,
+    p: &PursuitParams,
+) -> Vec<Ev> {
     let len = x.len();
     let (min_fix, min_purs) = (
         (p.min_fixation_s * sr) as usize,
@@ -88,14 +102,18 @@ pub(super) fn fix_or_pursuit(x: &[f64], y: &[f64], sr: f64, p: &PursuitParams) -
         let last = merged.len() - 1;
         merged[last].2 = len;
     }
-    merged
+    let mut evs: Vec<Ev> = merged
         .into_iter()
         .map(|(b, s, e)| Ev {
             class: if b { Class::Pursuit } else { Class::Fixation },
             start: s,
             end: e,
         })
-        .collect()
+        .collect();
+    if let Some(lp) = &p.larsson {
+        relabel(raw.0, raw.1, &mut evs, lp);
+    }
+    evs
 }
 
 #[cfg(test)]
@@ -113,7 +131,7 @@ mod tests {
             })
             .collect();
         let y = vec![0.0; x.len()];
-        let ev = fix_or_pursuit(&x, &y, sr, &PursuitParams::default());
+        let ev = fix_or_pursuit(&x, &y, (&x, &y), sr, &PursuitParams::default());
         let classes: Vec<Class> = ev.iter().map(|e| e.class).collect();
         assert_eq!(
             classes,
@@ -125,7 +143,7 @@ mod tests {
         let p = ev[1];
         assert!((p.start as f64 - 150.0).abs() <= 40.0, "{p:?}");
         assert!((p.end as f64 - 350.0).abs() <= 40.0, "{p:?}");
-        let still = fix_or_pursuit(&y, &y, sr, &PursuitParams::default());
+        let still = fix_or_pursuit(&y, &y, (&y, &y), sr, &PursuitParams::default());
         assert_eq!(still.len(), 1);
         assert_eq!(
             (still[0].class, still[0].start, still[0].end),

@@ -170,6 +170,9 @@ struct Trace {
     sr: f64,
     x: Vec<f64>,
     y: Vec<f64>,
+    /// Positions before the Savitzky–Golay smoothing (spike-filtered, missing data dilated).
+    rx: Vec<f64>,
+    ry: Vec<f64>,
     vel: Vec<f64>,
     med_vel: Vec<f64>,
 }
@@ -224,7 +227,8 @@ fn preprocess(x: &[f64], y: &[f64], sr: f64, p: &RemodnavParams) -> Trace {
     } else {
         w - 1
     };
-    let (x, y) = (savgol2(&x, w), savgol2(&y, w));
+    let (rx, ry) = (x, y);
+    let (x, y) = (savgol2(&rx, w), savgol2(&ry, w));
     let mut vel = speeds(&x, &y, sr);
     for i in 1..vel.len() {
         if vel[i] > p.max_velocity_dps {
@@ -245,6 +249,8 @@ fn preprocess(x: &[f64], y: &[f64], sr: f64, p: &RemodnavParams) -> Trace {
         sr,
         x,
         y,
+        rx,
+        ry,
         vel,
         med_vel,
     }
@@ -462,7 +468,13 @@ impl Run<'_> {
                 return;
             }
         }
-        let evs = fix_or_pursuit(&self.t.x[start..end], &self.t.y[start..end], sr, &p.pursuit);
+        let evs = fix_or_pursuit(
+            &self.t.x[start..end],
+            &self.t.y[start..end],
+            (&self.t.rx[start..end], &self.t.ry[start..end]),
+            sr,
+            &p.pursuit,
+        );
         self.events.extend(evs.into_iter().map(|e| Ev {
             class: e.class,
             start: start + e.start,
