@@ -22,7 +22,8 @@ pub struct AnalyzeArgs {
     #[arg(long)]
     pub redetect: bool,
     /// Detector for the recordings whose events are detected: auto (default: I-VT for a scene
-    /// camera), remodnav (with PSO and smooth pursuit), ivt or idt.
+    /// camera), remodnav (with PSO and smooth pursuit), remodnav-larsson (with Larsson et al.
+    /// 2015's fixation / pursuit criteria), ivt or idt.
     #[arg(long, default_value = "auto")]
     pub method: String,
     /// Detect eye-in-head movement even where a recording has an IMU stream.

@@ -23,7 +23,8 @@ pub struct EventsArgs {
     #[arg(long)]
     pub deg_per_px: Option<f64>,
     /// Detector: auto (default: remodnav with --deg-per-px, ivt with a camera), remodnav
-    /// (adaptive thresholds with PSO and smooth pursuit), ivt or idt.
+    /// (adaptive thresholds with PSO and smooth pursuit), remodnav-larsson (remodnav with
+    /// Larsson et al. 2015's fixation / pursuit criteria), ivt or idt.
     #[arg(long, default_value = "auto")]
     pub method: String,
     /// I-VT: a fixed velocity threshold in deg/s instead of the adaptive (Engbert–Kliegl) one.
