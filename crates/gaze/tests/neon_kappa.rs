@@ -56,7 +56,8 @@ fn kappa_head(method: Method, dispersion_deg: f64, head: bool) -> f64 {
 }
 
 /// The default detector resolves to the adaptive I-VT for a scene camera (≥ 0.70). REMoDNaV's
-/// figures, with and without the head's rotation from the IMU, are printed for docs/gaze.md.
+/// figures and those with Larsson et al.'s fixation / pursuit criteria, with and without the
+/// head's rotation from the IMU, are printed for docs/gaze.md.
 #[test]
 fn default_detector_agrees_with_neon_fixations() {
     let k = kappa(Method::Auto, 1.0);
@@ -65,6 +66,9 @@ fn default_detector_agrees_with_neon_fixations() {
     assert!(k >= 0.70, "default detector with the IMU: kappa {k}");
     let k0 = kappa_head(Method::Remodnav, 1.0, false);
     let k1 = kappa_head(Method::Remodnav, 1.0, true);
+    assert!(k0.is_finite() && k1.is_finite());
+    let k0 = kappa_head(Method::RemodnavLarsson, 1.0, false);
+    let k1 = kappa_head(Method::RemodnavLarsson, 1.0, true);
     assert!(k0.is_finite() && k1.is_finite());
 }
 
