@@ -136,6 +136,43 @@ where
     Ok(())
 }
 
+/// Removes what killed writers left in `dir`: the temporary files and folders of
+/// [`write_atomic`] and [`write_dir_atomic`] (`.NAME.XXXXXX.tmp`) and the set-aside old copies
+/// of [`write_dir_atomic`] (`.NAME.old-PID`) whose process is gone. Only for a folder one job
+/// owns (a run folder, its checkpoints), at that job's start: a temporary name carries no
+/// process id, so a live writer's temporary would be removed too. Returns how many entries
+/// were removed.
+pub fn sweep_temporaries(dir: &Path) -> usize {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return 0;
+    };
+    let mut removed = 0;
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().to_string();
+        if !name.starts_with('.') {
+            continue;
+        }
+        let temp = name.ends_with(".tmp");
+        let dead_old = name
+            .rsplit_once(".old-")
+            .and_then(|(_, pid)| pid.parse::<u32>().ok())
+            .is_some_and(|pid| {
+                Path::new("/proc/self").exists()
+                    && !Path::new("/proc").join(pid.to_string()).exists()
+            });
+        if temp || dead_old {
+            let p = e.path();
+            let gone = if p.is_dir() {
+                std::fs::remove_dir_all(&p)
+            } else {
+                std::fs::remove_file(&p)
+            };
+            removed += usize::from(gone.is_ok());
+        }
+    }
+    removed
+}
+
 /// Flushes a folder's entries (the renames) to disk where the platform allows it; a failure only
 /// weakens durability after a power cut, never atomicity, so it is ignored.
 fn sync_dir(dir: &Path) {

@@ -135,6 +135,7 @@ impl RecordingWriter {
                 "exists and is not a GazeNav recording (no meta.json): not replacing it",
             ));
         }
+        sweep_dead_work_dirs(dataset, &meta.id);
         let tmp_dir = dataset.join(format!(".tmp-{}-{}", meta.id, std::process::id()));
         if tmp_dir.exists() {
             fs::remove_dir_all(&tmp_dir).map_err(|e| DataError::io(&tmp_dir, e))?;
@@ -303,6 +304,32 @@ impl RecordingWriter {
         }
         self.finished = true;
         Ok(self.final_dir.clone())
+    }
+}
+
+/// Removes the work folders (`.tmp-ID-PID`) and set-aside old copies (`.old-ID-PID`) of
+/// recording `id` that a killed writer left in `dataset`: those whose process is gone (Linux's
+/// `/proc/PID`; elsewhere nothing is removed). A writer that is alive keeps its folder.
+fn sweep_dead_work_dirs(dataset: &Path, id: &str) {
+    if !Path::new("/proc/self").exists() {
+        return;
+    }
+    let Ok(entries) = fs::read_dir(dataset) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().to_string();
+        let pid = [".tmp-", ".old-"]
+            .iter()
+            .find_map(|p| name.strip_prefix(p))
+            .and_then(|rest| rest.strip_prefix(id))
+            .and_then(|rest| rest.strip_prefix('-'))
+            .and_then(|pid| pid.parse::<u32>().ok());
+        if let Some(pid) = pid {
+            if !Path::new("/proc").join(pid.to_string()).exists() {
+                let _ = fs::remove_dir_all(e.path());
+            }
+        }
     }
 }
 

@@ -18,7 +18,9 @@ pub mod time;
 pub mod types;
 pub mod video;
 
-pub use atomic::{write_atomic, write_atomic_to_path, write_atomic_with, write_dir_atomic};
+pub use atomic::{
+    sweep_temporaries, write_atomic, write_atomic_to_path, write_atomic_with, write_dir_atomic,
+};
 pub use camera::Camera;
 pub use error::{DataError, Result, UnknownName};
 pub use format::{open_dataset, Recording, RecordingWriter};

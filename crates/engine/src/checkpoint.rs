@@ -58,7 +58,44 @@ pub fn save_model<M: Module>(m: &M, path: &Path) -> Result<(), EngineError> {
         .auto_extension(false)
         .overwrite(true);
     m.save_into(&mut store)
-        .map_err(|e| EngineError::file(path, format!("saving weights: {e}")))
+        .map_err(|e| EngineError::file(path, format!("saving weights: {e}")))?;
+    canonicalise(path)
+}
+
+/// Rewrites a Burnpack file with every tensor's parameter id set to [`crate::ids::path_id`] of
+/// its name and the tensors in name order, so the bytes depend on the values alone (see
+/// [`crate::ids`]). Parameters already carry those ids in memory ([`crate::canonical_param_ids`]),
+/// so optimiser state stays keyed by the ids a reload gives them.
+fn canonicalise(path: &Path) -> Result<(), EngineError> {
+    let bytes = std::fs::read(path).map_err(|e| EngineError::file(path, e))?;
+    let buf = rewrite(burn_pack::Bytes::from_bytes_vec(bytes), true)
+        .map_err(|e| EngineError::file(path, format!("saving weights: {e}")))?;
+    std::fs::write(path, buf).map_err(|e| EngineError::file(path, e))
+}
+
+/// A Burnpack buffer again, tensors sorted by name; with `ids`, each tensor's parameter id set
+/// to the hash of its name.
+fn rewrite(bytes: burn_pack::Bytes, ids: bool) -> Result<Vec<u8>, burn_pack::Error> {
+    let reader = burn_pack::Reader::from_bytes(bytes)?;
+    let metadata = reader.metadata().clone();
+    let scalars = reader.scalars().clone();
+    let mut tensors = reader.into_tensors()?;
+    tensors.sort_by(|a, b| a.name.cmp(&b.name));
+    if ids {
+        for t in &mut tensors {
+            t.param_id = Some(crate::ids::path_id(&t.name));
+        }
+    }
+    let mut w = burn_pack::Writer::new(tensors);
+    for (k, v) in &metadata {
+        w = w.with_metadata(k, v);
+    }
+    for (k, v) in scalars {
+        w = w.with_scalar(&k, v);
+    }
+    let mut buf = vec![0u8; w.size()?];
+    w.write_into(&mut buf)?;
+    Ok(buf)
 }
 
 /// Saves weights atomically: under a unique temporary name in the same folder, flushed, then
@@ -101,21 +138,7 @@ pub fn optim_bytes(optim: &ModuleOptimizer, path: &Path) -> Result<Vec<u8>, Engi
         EngineError::file(path, format!("serialising optimiser state: {e}"))
     };
     let bytes = optim.into_bytes().map_err(|e| err(&e))?;
-    let reader = burn_pack::Reader::from_bytes(bytes).map_err(|e| err(&e))?;
-    let metadata = reader.metadata().clone();
-    let scalars = reader.scalars().clone();
-    let mut tensors = reader.into_tensors().map_err(|e| err(&e))?;
-    tensors.sort_by(|a, b| a.name.cmp(&b.name));
-    let mut w = burn_pack::Writer::new(tensors);
-    for (k, v) in &metadata {
-        w = w.with_metadata(k, v);
-    }
-    for (k, v) in scalars {
-        w = w.with_scalar(&k, v);
-    }
-    let mut buf = vec![0u8; w.size().map_err(|e| err(&e))?];
-    w.write_into(&mut buf).map_err(|e| err(&e))?;
-    Ok(buf)
+    rewrite(bytes, false).map_err(|e| err(&e))
 }
 
 /// `ckpt-<phase>-<epoch>` → (phase, epoch).

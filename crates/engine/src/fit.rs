@@ -183,6 +183,8 @@ pub fn fit<T: Task>(
         ..Default::default()
     };
     if resume {
+        // What a killed run was writing when it died (this run owns the folder).
+        gazenav_data::sweep_temporaries(ckpt_dir);
         if let Some((ck, saved)) = latest_checkpoint(ckpt_dir, phase)? {
             model = load_model(model, &ck.join("model.bpk"))?;
             optim = load_optim(cfg, &ck.join("optim.bpk"))?;

@@ -4,33 +4,26 @@
 //! `cubecl_environment::rand`); Burnpack files store it and optimiser state is keyed by it. Two
 //! runs with the same seed therefore trained the same numbers but wrote different weight files,
 //! and a resumed run's files differed from an uninterrupted one's in those ids alone.
-//! [`canonical_param_ids`] replaces each id by a hash of the parameter's module path, so the
-//! same model always carries the same ids and its files are byte-identical across runs, thread
-//! counts and resumes. [`crate::fit`] applies it to a model whose optimiser starts fresh; a model
-//! that continues another phase's optimiser state keeps the ids that state is keyed by.
+//! [`canonical_param_ids`] replaces each id by [`path_id`] of the parameter's module path, so the
+//! same model always carries the same ids. [`crate::fit`] applies it to a model whose optimiser
+//! starts fresh; a model that continues another phase's optimiser state keeps the ids that state
+//! is keyed by (they came from a file, so they are canonical too). BatchNorm's running
+//! statistics are `RunningState` buffers whose id a mapper cannot change, so
+//! [`crate::save_model`] also rewrites every tensor's id in the saved file to [`path_id`] of its
+//! name: weight files are then byte-identical across runs, thread counts and resumes.
 
 use burn::module::{Module, ModuleMapper, Param, ParamId};
 use burn::tensor::{Bool, Int, Tensor};
 
-/// FNV-1a 64-bit of `parts` joined by `.`, with a kind byte so a float and an int parameter at
-/// one path cannot collide. Written out (a dozen lines) rather than taken from a hashing crate
-/// because the ids must never change with a dependency's version: they are in every saved file.
-fn path_hash(kind: u8, parts: &[String]) -> u64 {
+/// The id of the parameter (or buffer) at module path `path` (`encoder.layers.0.attn.key.weight`,
+/// the name Burnpack files give it): FNV-1a 64-bit of the path. Written out (a dozen lines)
+/// rather than taken from a hashing crate because the ids must never change with a dependency's
+/// version: they are in every saved file.
+pub fn path_id(path: &str) -> u64 {
     const OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
     const PRIME: u64 = 0x0000_0100_0000_01b3;
-    let mut h = OFFSET;
-    let mut eat = |b: u8| {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(PRIME);
-    };
-    eat(kind);
-    for (i, p) in parts.iter().enumerate() {
-        if i > 0 {
-            eat(b'.');
-        }
-        p.bytes().for_each(&mut eat);
-    }
-    h
+    path.bytes()
+        .fold(OFFSET, |h, b| (h ^ u64::from(b)).wrapping_mul(PRIME))
 }
 
 struct Canonical {
@@ -47,7 +40,7 @@ impl ModuleMapper for Canonical {
     }
 
     fn map_float<const D: usize>(&mut self, mut param: Param<Tensor<D>>) -> Param<Tensor<D>> {
-        param.id = ParamId::from(path_hash(b'f', &self.path));
+        param.id = ParamId::from(path_id(&self.path.join(".")));
         param
     }
 
@@ -55,7 +48,7 @@ impl ModuleMapper for Canonical {
         &mut self,
         mut param: Param<Tensor<D, Int>>,
     ) -> Param<Tensor<D, Int>> {
-        param.id = ParamId::from(path_hash(b'i', &self.path));
+        param.id = ParamId::from(path_id(&self.path.join(".")));
         param
     }
 
@@ -63,7 +56,7 @@ impl ModuleMapper for Canonical {
         &mut self,
         mut param: Param<Tensor<D, Bool>>,
     ) -> Param<Tensor<D, Bool>> {
-        param.id = ParamId::from(path_hash(b'b', &self.path));
+        param.id = ParamId::from(path_id(&self.path.join(".")));
         param
     }
 }

@@ -205,7 +205,7 @@ fn train_and_compare(a: &DemoArgs, dataset: &Path) -> anyhow::Result<String> {
     // command-line default there.
     let vint_cfg = runs.join("vint.config.json");
     write_atomic(&vint_cfg, &serde_json::to_vec_pretty(&vint)?)?;
-    let mut cmd = std::process::Command::new(crate::self_exe()?);
+    let mut cmd = crate::child_command()?;
     cmd.arg("train").arg("--config").arg(&vint_cfg);
     if vint_resume {
         cmd.arg("--resume");

@@ -325,7 +325,7 @@ fn spawn_training(job: &Job) -> anyhow::Result<Child> {
     let resume = RunDir::open(&job.cfg.out).is_ok_and(|r| job.cfg.same_training(&r.config));
     let log = std::fs::File::create(log_path(job))
         .with_context(|| format!("creating {}", log_path(job).display()))?;
-    let mut cmd = std::process::Command::new(crate::self_exe()?);
+    let mut cmd = crate::child_command()?;
     cmd.arg("train").arg("--config").arg(&cfg_path);
     if resume {
         cmd.arg("--resume");

@@ -57,6 +57,7 @@ enum Command {
 
 fn main() {
     env_logger_init();
+    exit_with_parent();
     let cli = Cli::parse();
     // Print the error chain on one line ("context: cause"), without a backtrace: messages name
     // the file and line, which is what a user needs.
@@ -94,6 +95,39 @@ pub(crate) fn self_exe() -> anyhow::Result<std::path::PathBuf> {
         return Ok(proc.to_path_buf());
     }
     std::env::current_exe().map_err(|e| anyhow::anyhow!("locating the gazenav binary: {e}"))
+}
+
+/// Environment variable naming the process that started this one as a child training (the
+/// demo's and the experiment's): the child exits when that process is gone.
+const PARENT_PID_VAR: &str = "GAZENAV_PARENT_PID";
+
+/// A `gazenav` child process of this one (see [`exit_with_parent`]).
+pub(crate) fn child_command() -> anyhow::Result<std::process::Command> {
+    let mut cmd = std::process::Command::new(self_exe()?);
+    cmd.env(PARENT_PID_VAR, std::process::id().to_string());
+    Ok(cmd)
+}
+
+/// A child training whose parent was killed (SIGKILL leaves it no chance to stop its children)
+/// would go on writing into the run folder while the resumed parent starts a new training there.
+/// So a child started by [`child_command`] watches its parent id and exits as soon as it
+/// changes (re-parented to init or a subreaper): whatever it was writing is atomic, and the
+/// resumed parent continues from the last checkpoint. Polling `getppid` needs no unsafe code,
+/// where `prctl(PR_SET_PDEATHSIG)` would.
+fn exit_with_parent() {
+    #[cfg(unix)]
+    if let Some(want) = std::env::var(PARENT_PID_VAR)
+        .ok()
+        .and_then(|v| v.parse::<u32>().ok())
+    {
+        std::thread::spawn(move || loop {
+            if std::os::unix::process::parent_id() != want {
+                eprintln!("error: the parent process {want} is gone; stopping");
+                std::process::exit(1);
+            }
+            std::thread::sleep(std::time::Duration::from_millis(200));
+        });
+    }
 }
 
 /// Log records of the library crates go to stderr through `env_logger`: warnings and progress

@@ -108,12 +108,31 @@ pub fn simulate_dataset(
     let mut done = 0.0;
     let mut dirs = Vec::new();
     for p in plan {
+        if let Some(dir) = already_simulated(out, p) {
+            done += p.config.duration_s;
+            progress(done, total);
+            dirs.push(dir);
+            continue;
+        }
         dirs.push(simulate_recording(out, &p.id, &p.config, &mut |dt| {
             done += dt;
             progress(done, total);
         })?);
     }
     Ok(dirs)
+}
+
+/// The folder of `p` when `out` already holds it, simulated from the same configuration by the
+/// same simulator version (its `meta.json` `source` equal to what this run would write): a
+/// killed `simulate` then resumes where it stopped, and since the simulator is deterministic the
+/// result is the same recording it would write again. A recording's folder only appears once
+/// complete (`RecordingWriter::finish`), so an existing one is whole.
+fn already_simulated(out: &Path, p: &PlannedRecording) -> Option<PathBuf> {
+    let dir = out.join(&p.id);
+    let meta: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("meta.json")).ok()?).ok()?;
+    let fresh = serde_json::to_string(&crate::record::source_json(&p.config)).ok()?;
+    (serde_json::to_string(&meta["source"]).ok()? == fresh).then_some(dir)
 }
 
 /// The named default preset: 3 minutes per scenario in 36 s recordings (5 per scenario, 15 in

@@ -70,6 +70,9 @@ pub fn train(cfg: &TrainConfig, resume: bool, progress: &mut dyn Progress) -> Re
         let _ = std::fs::remove_file(out.join("log.json"));
     }
     std::fs::create_dir_all(out.join("model")).map_err(|e| TrainError::file(out, e))?;
+    // Temporaries of a killed run (this run owns its folder).
+    gazenav_data::sweep_temporaries(out);
+    gazenav_data::sweep_temporaries(&out.join("model"));
     write_atomic(&cfg_path, &json(cfg))?;
     // Split by recording within each scenario, so the held-out set has every scenario.
     let recs: Vec<(String, String)> = gazenav_data::open_dataset(&cfg.data)?
