@@ -67,12 +67,15 @@ pub fn canonical_param_ids<M: Module>(m: M) -> M {
     m.map(&mut Canonical { path: vec![] })
 }
 
-/// The ids of `m`'s parameters in visiting order.
+/// The ids of `m`'s trainable parameters (those that require gradients: what optimiser state is
+/// keyed by; BatchNorm's running statistics are left out) in visiting order.
 pub fn param_ids<M: Module>(m: &M) -> Vec<u64> {
     struct Ids(Vec<u64>);
     impl burn::module::ModuleVisitor for Ids {
         fn visit_float<const D: usize>(&mut self, p: &Param<Tensor<D>>) {
-            self.0.push(p.id.val());
+            if p.val().is_require_grad() {
+                self.0.push(p.id.val());
+            }
         }
     }
     let mut v = Ids(vec![]);

@@ -178,7 +178,9 @@ fn optimiser_state_carries_across_phases_through_files() {
         o.step(1e-2, m, g)
     };
     let mut o = AdamWConfig::new().init();
-    let mut m = LinearConfig::new(3, 2).init(&dev);
+    // As `fit` does for a fresh optimiser: the ids a saved file gives back (see
+    // `canonical_ids_survive_a_save_and_load`).
+    let mut m = gazenav_engine::canonical_param_ids(LinearConfig::new(3, 2).init(&dev));
     for _ in 0..3 {
         m = step(&mut o, m);
     }
@@ -197,6 +199,42 @@ fn optimiser_state_carries_across_phases_through_files() {
     assert_eq!(weights(&step(&mut o2, reloaded.clone())), uninterrupted);
     let fresh = weights(&step(&mut AdamWConfig::new().init(), reloaded));
     assert_ne!(fresh, uninterrupted);
+}
+
+/// Optimiser state is keyed by parameter id, and a phase that continues another's optimiser
+/// loads its model from the saved file: so for every model, the canonical ids `fit` gives in
+/// memory (hashes of the module path) must be exactly the ids a saved and reloaded copy carries
+/// (`save_model` writes hashes of the Burnpack names). A mismatch would silently drop the Adam
+/// moments between Gaze2Nav's planner phases.
+#[test]
+fn canonical_ids_survive_a_save_and_load() {
+    use gazenav_engine::{canonical_param_ids, load_model, param_ids, save_model};
+    use gazenav_models::{Gnm, SalientMaskPredictor, Vint};
+    let _g = SERIAL
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    let (p, dev) = (ModelPreset::tiny(), Device::flex().autodiff());
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("m.bpk");
+    macro_rules! check {
+        ($t:ident) => {{
+            let m = canonical_param_ids($t::new(&p, &dev));
+            save_model(&m, &path).unwrap();
+            let back = load_model($t::new(&p, &dev), &path).unwrap();
+            let (a, b) = (param_ids(&m), param_ids(&back));
+            assert!(a.len() > 10, "{}: {} parameters", stringify!($t), a.len());
+            assert_eq!(a, b, "{}: ids after save and load", stringify!($t));
+            let mut u = a.clone();
+            u.sort_unstable();
+            u.dedup();
+            assert_eq!(u.len(), a.len(), "{}: ids collide", stringify!($t));
+        }};
+    }
+    check!(MotionPlanner);
+    check!(GazePredictor);
+    check!(Vint);
+    check!(Gnm);
+    check!(SalientMaskPredictor);
 }
 
 /// The paired comparison: seeded alike, ViNT's and the Motion Planner's frame encoders
