@@ -194,14 +194,23 @@ fn resume_equals_uninterrupted() {
     assert!(ck.join("ckpt-0-1/model.bpk").exists() && ck.join("latest").exists());
     let sb = train_windows(&train, &val, b.path(), &tiny_run(2), true, &d, &mut Quiet).unwrap();
     assert_eq!(sb.epoch, 2);
-    // Only the latest and the best checkpoint stay.
+    // The latest two (a fallback when the latest is corrupted) and the best stay.
     let best = std::fs::read_to_string(ck.join("best")).unwrap();
-    for e in std::fs::read_dir(&ck).unwrap().flatten() {
-        let n = e.file_name().to_string_lossy().to_string();
-        if n.starts_with("ckpt-") {
-            assert!(n == "ckpt-0-2" || n == best.trim(), "{n} should be removed");
-        }
-    }
+    let mut kept: Vec<String> = std::fs::read_dir(&ck)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().to_string())
+        .filter(|n| n.starts_with("ckpt-"))
+        .collect();
+    kept.sort();
+    let mut want = vec![
+        "ckpt-0-1".to_string(),
+        "ckpt-0-2".into(),
+        best.trim().into(),
+    ];
+    want.sort();
+    want.dedup();
+    assert_eq!(kept, want);
     assert!(b.path().join("best.bpk").exists());
     assert_eq!(sa.history.len(), 2);
     for (x, y) in sa.history.iter().zip(&sb.history) {
