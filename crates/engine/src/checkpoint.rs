@@ -175,6 +175,19 @@ pub(crate) fn save_checkpoint<M: Module>(
         write_atomic(&dir.join("best"), name.as_bytes())?;
     }
     let best = read_name(&dir.join("best"));
+    // Newest first; the policy keeps the first `keep_last` and the best.
+    for (i, (_, _, path, n)) in list(dir)?.iter().enumerate() {
+        let kept = i < policy.keep_last.max(1) || *n == name || best.as_deref() == Some(n);
+        if !kept {
+            let _ = std::fs::remove_dir_all(path);
+        }
+    }
+    Ok(())
+}
+
+/// The checkpoint folders in `dir` as (phase, epoch, path, name), newest first (by phase, then
+/// epoch).
+fn list(dir: &Path) -> Result<Vec<(usize, usize, PathBuf, String)>, EngineError> {
     let mut all: Vec<(usize, usize, PathBuf, String)> = std::fs::read_dir(dir)
         .map_err(|e| EngineError::file(dir, e))?
         .flatten()
@@ -183,15 +196,8 @@ pub(crate) fn save_checkpoint<M: Module>(
             parse_name(&n).map(|(p, ep)| (p, ep, e.path(), n))
         })
         .collect();
-    // Newest first: by phase, then epoch; the policy keeps the first `keep_last` and the best.
     all.sort_by_key(|c| std::cmp::Reverse((c.0, c.1)));
-    for (i, (_, _, path, n)) in all.iter().enumerate() {
-        let kept = i < policy.keep_last.max(1) || *n == name || best.as_deref() == Some(n);
-        if !kept {
-            let _ = std::fs::remove_dir_all(path);
-        }
-    }
-    Ok(())
+    Ok(all)
 }
 
 fn read_name(p: &Path) -> Option<String> {
@@ -233,18 +239,10 @@ pub fn latest_checkpoint(
         Ok(st) => return Ok((st.phase == phase).then_some((latest, st))),
         Err(e) => log::warn!("not resuming from {}: {e}", latest.display()),
     }
-    let mut older: Vec<(usize, PathBuf)> = std::fs::read_dir(dir)
-        .map_err(|e| EngineError::file(dir, e))?
-        .flatten()
-        .filter_map(|e| {
-            let n = e.file_name().to_string_lossy().to_string();
-            parse_name(&n)
-                .filter(|&(p, _)| p == phase && n != name)
-                .map(|(_, ep)| (ep, e.path()))
-        })
-        .collect();
-    older.sort_by_key(|c| std::cmp::Reverse(c.0));
-    for (_, ck) in older {
+    let older = list(dir)?
+        .into_iter()
+        .filter(|(p, _, _, n)| *p == phase && *n != name);
+    for (_, _, ck, _) in older {
         match checked(&ck) {
             Ok(st) if st.phase == phase => {
                 log::warn!("resuming from the previous checkpoint {}", ck.display());

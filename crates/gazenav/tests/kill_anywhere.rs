@@ -12,8 +12,24 @@ fn s(p: &Path) -> String {
     p.to_str().unwrap().to_string()
 }
 
-fn strings(v: &[&str]) -> Vec<String> {
-    v.iter().map(|x| (*x).to_string()).collect()
+/// A job's command line: `fixed`, then `--data DATA` when given, `--out OUT`, and `--resume` on
+/// restarts of a job that takes it (`resume_flag`; the others resume by being run again).
+fn cli(
+    fixed: &[&str],
+    data: Option<&Path>,
+    out: &Path,
+    resume_flag: bool,
+    resume: bool,
+) -> Vec<String> {
+    let mut a: Vec<String> = fixed.iter().map(|x| (*x).to_string()).collect();
+    if let Some(d) = data {
+        a.extend(["--data".into(), s(d)]);
+    }
+    a.extend(["--out".into(), s(out)]);
+    if resume_flag && resume {
+        a.push("--resume".into());
+    }
+    a
 }
 
 /// A small simulated dataset shared by the tests of this file (made once, never killed).
@@ -45,8 +61,8 @@ fn dataset() -> &'static PathBuf {
 #[test]
 fn simulate_killed_anywhere_resumes_exactly() {
     let d = tempfile::tempdir().unwrap();
-    let args = |out: &Path, _resume: bool| {
-        let mut a = strings(&[
+    let args = |out: &Path, resume: bool| {
+        let fixed = [
             "simulate",
             "--scenario",
             "all",
@@ -56,10 +72,8 @@ fn simulate_killed_anywhere_resumes_exactly() {
             "12",
             "--seed",
             "5",
-            "--out",
-        ]);
-        a.push(s(out));
-        a
+        ];
+        cli(&fixed, None, out, false, resume)
     };
     let at = kill_anywhere(d.path(), &args, 4, 11);
     eprintln!("simulate killed at {at:.2?} s");
@@ -70,7 +84,7 @@ fn train_killed_anywhere_resumes_exactly() {
     let d = tempfile::tempdir().unwrap();
     let data = dataset();
     let args = |out: &Path, resume: bool| {
-        let mut a = strings(&[
+        let fixed = [
             "train",
             "--model",
             "gaze2nav",
@@ -78,12 +92,8 @@ fn train_killed_anywhere_resumes_exactly() {
             "2",
             "--max-batches",
             "2",
-        ]);
-        a.extend(["--data".into(), s(data), "--out".into(), s(out)]);
-        if resume {
-            a.push("--resume".into());
-        }
-        a
+        ];
+        cli(&fixed, Some(data), out, true, resume)
     };
     let at = kill_anywhere(d.path(), &args, 4, 12);
     eprintln!("train killed at {at:.2?} s");
@@ -94,7 +104,7 @@ fn traj_train_killed_anywhere_resumes_exactly() {
     let d = tempfile::tempdir().unwrap();
     let eth = common::shared("ethucy");
     let args = |out: &Path, resume: bool| {
-        let mut a = strings(&[
+        let fixed = [
             "traj",
             "train",
             "--fold",
@@ -105,12 +115,8 @@ fn traj_train_killed_anywhere_resumes_exactly() {
             "96",
             "--val-windows",
             "16",
-        ]);
-        a.extend(["--data".into(), s(&eth), "--out".into(), s(out)]);
-        if resume {
-            a.push("--resume".into());
-        }
-        a
+        ];
+        cli(&fixed, Some(&eth), out, true, resume)
     };
     let at = kill_anywhere(d.path(), &args, 3, 13);
     eprintln!("traj train killed at {at:.2?} s");
@@ -120,8 +126,8 @@ fn traj_train_killed_anywhere_resumes_exactly() {
 fn experiment_killed_anywhere_resumes_exactly() {
     let d = tempfile::tempdir().unwrap();
     let data = dataset();
-    let args = |out: &Path, _resume: bool| {
-        let mut a = strings(&[
+    let args = |out: &Path, resume: bool| {
+        let fixed = [
             "experiment",
             "--rows",
             "vint,gaze2nav",
@@ -133,9 +139,8 @@ fn experiment_killed_anywhere_resumes_exactly() {
             "1",
             "--jobs",
             "2",
-        ]);
-        a.extend(["--data".into(), s(data), "--out".into(), s(out)]);
-        a
+        ];
+        cli(&fixed, Some(data), out, false, resume)
     };
     let at = kill_anywhere(d.path(), &args, 3, 14);
     eprintln!("experiment killed at {at:.2?} s");
@@ -144,10 +149,9 @@ fn experiment_killed_anywhere_resumes_exactly() {
 #[test]
 fn demo_killed_anywhere_resumes_exactly() {
     let d = tempfile::tempdir().unwrap();
-    let args = |out: &Path, _resume: bool| {
-        let mut a = strings(&["demo", "--epochs", "1", "--max-batches", "1", "--out"]);
-        a.push(s(out));
-        a
+    let args = |out: &Path, resume: bool| {
+        let fixed = ["demo", "--epochs", "1", "--max-batches", "1"];
+        cli(&fixed, None, out, false, resume)
     };
     let at = kill_anywhere(d.path(), &args, 2, 15);
     eprintln!("demo killed at {at:.2?} s");
