@@ -19,7 +19,7 @@ use crate::schedule::Schedule;
 pub use crate::state::{EpochLog, FitState};
 use burn::module::Module;
 use burn::optim::{AdamWConfig, GradientsParams, ModuleOptimizer};
-use burn::tensor::{Device, Tensor};
+use burn::tensor::{Device, Gradients, Tensor};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -50,6 +50,22 @@ pub trait Task {
     fn batch(&self, plan: &Self::Plan, device: &Device) -> Self::Batch;
     /// Forward pass and loss.
     fn loss(&self, model: &Self::Model, batch: &Self::Batch) -> Loss;
+    /// Optimiser steps per batch (1; a GAN takes 2: the discriminator's, then the generator's).
+    fn steps_per_batch(&self) -> usize {
+        1
+    }
+    /// The loss of sub-step `k` of a batch (`k < steps_per_batch`); [`Task::loss`] by default.
+    /// Each sub-step sees the model as the previous one left it.
+    fn step_loss(&self, model: &Self::Model, batch: &Self::Batch, _k: usize) -> Loss {
+        self.loss(model, batch)
+    }
+    /// The parameters sub-step `k` updates: the whole model by default; a GAN takes only the
+    /// discriminator's (`GradientsParams::from_grads(grads, &model.d)`) or the generator's.
+    /// One AdamW state per parameter (with its own step count) makes this exactly two
+    /// optimisers with the same settings.
+    fn step_gradients(&self, model: &Self::Model, grads: Gradients, _k: usize) -> GradientsParams {
+        GradientsParams::from_grads(grads, model)
+    }
     /// Validation metrics after an epoch (lower is better for [`Checkpoints::best_by`]); none
     /// by default.
     fn validate(&self, _model: &Self::Model) -> BTreeMap<String, f64> {
@@ -72,8 +88,11 @@ pub struct FitConfig {
     pub schedule: Schedule,
     /// AdamW decoupled weight decay (PyTorch's default is 0.01).
     pub weight_decay: f64,
-    /// Global gradient L2-norm limit (Gaze2Nav: 1.0).
+    /// Global gradient L2-norm limit (Gaze2Nav: 1.0; `f64::INFINITY`: none).
     pub clip: f64,
+    /// Adam's β1 (PyTorch's 0.9; Pix2Pix uses 0.5).
+    #[serde(default = "default_beta1")]
+    pub beta1: f64,
     /// Run seed.
     pub seed: u64,
     /// Stop each epoch after this many batches (tests, quick runs); None = all.
@@ -97,6 +116,7 @@ impl FitConfig {
             schedule: Schedule::WarmupCosine,
             weight_decay: 0.01,
             clip: 1.0,
+            beta1: default_beta1(),
             seed: 0,
             max_batches: None,
             max_minutes: None,
@@ -104,6 +124,10 @@ impl FitConfig {
             checkpoints: Checkpoints::default(),
         }
     }
+}
+
+fn default_beta1() -> f64 {
+    0.9
 }
 
 /// A phase's place in a schedule that spans several phases of one model, and the AdamW state
@@ -143,6 +167,7 @@ fn adamw(cfg: &FitConfig) -> AdamWConfig {
     AdamWConfig::new()
         .with_epsilon(ADAMW_EPSILON)
         .with_weight_decay(cfg.weight_decay as f32)
+        .with_beta_1(cfg.beta1 as f32)
 }
 
 fn load_optim(cfg: &FitConfig, p: &Path) -> Result<ModuleOptimizer, EngineError> {
@@ -222,45 +247,55 @@ pub fn fit<T: Task>(
         let mut term_sums: Vec<(&'static str, f64)> = vec![];
         for (n, plan) in plans.iter().enumerate() {
             let batch = task.batch(plan, device);
-            let loss = task.loss(&model, &batch);
-            let l = scalar(&loss.total);
-            if !l.is_finite() {
-                return Err(EngineError::NotFinite {
-                    label: label.into(),
-                    what: "loss",
-                    value: l,
-                    epoch,
-                    batch: n,
-                });
+            let subs = task.steps_per_batch().max(1);
+            // The batch's loss (logged) is the sum over its sub-steps.
+            let mut l = 0.0;
+            let mut terms: Vec<(&'static str, f64)> = vec![];
+            for k in 0..subs {
+                let loss = task.step_loss(&model, &batch, k);
+                let lk = scalar(&loss.total);
+                if !lk.is_finite() {
+                    return Err(EngineError::NotFinite {
+                        label: label.into(),
+                        what: "loss",
+                        value: lk,
+                        epoch,
+                        batch: n,
+                    });
+                }
+                l += lk;
+                for (name, t) in &loss.terms {
+                    terms.push((name, scalar(t)));
+                }
+                let grads = task.step_gradients(&model, loss.total.backward(), k);
+                let (grads, norm) = clip_grad_norm(&model, grads, cfg.clip);
+                // A finite loss can still have an infinite gradient (e.g. BatchNorm over a
+                // constant input); clipping would then scale every gradient to zero and
+                // training would stall silently.
+                if !norm.is_finite() {
+                    return Err(EngineError::NotFinite {
+                        label: label.into(),
+                        what: "gradient norm",
+                        value: norm,
+                        epoch,
+                        batch: n,
+                    });
+                }
+                let lr = cfg.schedule.lr_at(
+                    cfg.lr,
+                    total,
+                    steps_per_epoch,
+                    before + epoch,
+                    before * steps_per_epoch + st.step,
+                );
+                model = optim.step(lr, model, grads);
             }
             if term_sums.is_empty() {
-                term_sums = loss.terms.iter().map(|(k, _)| (*k, 0.0)).collect();
+                term_sums = terms.iter().map(|(k, _)| (*k, 0.0)).collect();
             }
-            for ((_, acc), (_, t)) in term_sums.iter_mut().zip(&loss.terms) {
-                *acc += scalar(t);
+            for ((_, acc), (_, t)) in term_sums.iter_mut().zip(&terms) {
+                *acc += t;
             }
-            let grads = GradientsParams::from_grads(loss.total.backward(), &model);
-            let (grads, norm) = clip_grad_norm(&model, grads, cfg.clip);
-            // A finite loss can still have an infinite gradient (e.g. BatchNorm over a constant
-            // input); clipping would then scale every gradient to zero and training would stall
-            // silently.
-            if !norm.is_finite() {
-                return Err(EngineError::NotFinite {
-                    label: label.into(),
-                    what: "gradient norm",
-                    value: norm,
-                    epoch,
-                    batch: n,
-                });
-            }
-            let lr = cfg.schedule.lr_at(
-                cfg.lr,
-                total,
-                steps_per_epoch,
-                before + epoch,
-                before * steps_per_epoch + st.step,
-            );
-            model = optim.step(lr, model, grads);
             st.step += 1;
             sum += l;
             let k = (n + 1) as f64;

@@ -28,6 +28,13 @@ pub enum Schedule {
         /// Epochs between two halvings.
         epochs: usize,
     },
+    /// Pix2Pix's `linear` policy: the base rate for `constant_epochs` epochs, then a linear
+    /// decay towards zero over the remaining ones, `1 − max(0, e − n) / (total − n + 1)` at
+    /// epoch `e` (1-based) — Isola et al.'s 100 + 100 epochs.
+    LinearDecay {
+        /// Epochs at the base rate.
+        constant_epochs: usize,
+    },
 }
 
 impl Schedule {
@@ -48,6 +55,10 @@ impl Schedule {
             Schedule::Constant => base_lr,
             Schedule::HalveEvery { epochs } => {
                 base_lr * 0.5f64.powi((epoch.saturating_sub(1) / epochs.max(1)) as i32)
+            }
+            Schedule::LinearDecay { constant_epochs } => {
+                let decay = total_epochs.saturating_sub(constant_epochs) as f64 + 1.0;
+                base_lr * (1.0 - epoch.saturating_sub(constant_epochs) as f64 / decay)
             }
         }
     }
@@ -152,6 +163,14 @@ mod tests {
         close(h.lr_at(3e-3, 30, 5, 8, 39), 3e-3);
         close(h.lr_at(3e-3, 30, 5, 9, 40), 1.5e-3);
         close(h.lr_at(3e-3, 30, 5, 17, 80), 0.75e-3);
+        // Pix2Pix 100 + 100: epochs 1..=100 at the base rate, epoch 101 at 1 − 1/101, the
+        // last (200) at 1/101 of it (the reference's `lambda_rule`).
+        let p = Schedule::LinearDecay {
+            constant_epochs: 100,
+        };
+        close(p.lr_at(2e-4, 200, 5, 100, 0), 2e-4);
+        close(p.lr_at(2e-4, 200, 5, 101, 0), 2e-4 * (1.0 - 1.0 / 101.0));
+        close(p.lr_at(2e-4, 200, 5, 200, 0), 2e-4 / 101.0);
     }
 
     #[test]

@@ -11,7 +11,9 @@
 //! - [`gaze_predictor`], [`planner`], [`vint`]: the Gaze Predictor, the Motion Planner and the
 //!   ViNT baseline; [`losses`]: the paper's two losses and coverage-based gaze loss;
 //! - [`mobilenet`], [`gnm`]: MobileNetV2 as torchvision's, and the GNM baseline on it;
-//! - [`salient`]: SalientMaskPred, the per-pedestrian salient scorer.
+//! - [`salient`]: SalientMaskPred, the per-pedestrian salient scorer;
+//! - [`pilotnet`], [`gmd`], [`pix2pix`]: the gaze-modulated-dropout paper's PilotNet policy, its
+//!   keep-probability dropout (Eq. 1) and the Pix2Pix gaze network.
 
 #![warn(missing_docs)]
 
@@ -19,9 +21,12 @@ pub mod attention;
 pub mod device;
 pub mod efficientnet;
 pub mod gaze_predictor;
+pub mod gmd;
 pub mod gnm;
 pub mod losses;
 pub mod mobilenet;
+pub mod pilotnet;
+pub mod pix2pix;
 pub mod planner;
 pub mod preset;
 pub mod salient;
@@ -35,8 +40,11 @@ pub use efficientnet::{
     patch_tokens, trainable_params, EfficientNet, EfficientNetConfig, EfficientNetFeatures,
 };
 pub use gaze_predictor::{GazeInput, GazeOutput, GazePredictor};
+pub use gmd::{kp_from_map, DropoutPass, DropoutScaling, Keep};
 pub use gnm::{Gnm, GnmOutput};
 pub use mobilenet::{MobileNetV2, MobileNetV2Config};
+pub use pilotnet::{PilotNet, PilotNetConfig, PilotNetOutput};
+pub use pix2pix::{PatchDiscriminator, Pix2PixConfig, UnetGenerator};
 pub use planner::{MaskTokens, MotionPlanner, PlannerInput, PlannerOutput};
 pub use preset::ModelPreset;
 pub use salient::{SalientInput, SalientMaskPredictor, SALIENT_THRESHOLD};
