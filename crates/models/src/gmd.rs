@@ -38,7 +38,8 @@ pub enum DropoutPass {
 }
 
 /// Standard (the paper's) or inverted dropout.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum DropoutScaling {
     /// Training: `x · mask`; test: `x · KP`.
     #[default]
@@ -138,7 +139,7 @@ mod tests {
     }
 
     fn vals(t: Tensor<4>) -> Vec<f32> {
-        t.into_data().to_vec::<f32>().unwrap()
+        t.into_data().try_to_vec::<f32>().unwrap()
     }
 
     #[test]
@@ -182,6 +183,39 @@ mod tests {
         for (a, k) in mean.iter().zip(vals(kp)) {
             assert!((a - k).abs() < 0.02, "mean {a} vs KP {k}");
         }
+    }
+
+    /// Through a linear read-out, the average over sampled masks converges to the KP-scaled
+    /// output (standard dropout's test-time rule is exact for linear layers).
+    #[test]
+    fn mask_average_of_a_linear_probe_converges_to_kp_scaling() {
+        let d = dev();
+        d.seed(5);
+        let x = Tensor::<4>::random([1, 2, 3, 4], Distribution::Normal(1.0, 1.0), &d);
+        let w = Tensor::<4>::random([1, 2, 3, 4], Distribution::Normal(0.0, 1.0), &d);
+        let g = Tensor::<4>::random([1, 1, 3, 4], Distribution::Uniform(0.0, 1.0), &d);
+        let keep = Keep::Map(kp_from_map(g, 0.7));
+        let probe = |t: Tensor<4>| (t * w.clone()).sum().into_scalar::<f64>();
+        let n = 2000;
+        let mc: f64 = (0..n)
+            .map(|_| {
+                probe(modulate(
+                    x.clone(),
+                    &keep,
+                    DropoutPass::Sample,
+                    DropoutScaling::Standard,
+                ))
+            })
+            .sum::<f64>()
+            / n as f64;
+        let kp = probe(modulate(
+            x.clone(),
+            &keep,
+            DropoutPass::Expectation,
+            DropoutScaling::Standard,
+        ));
+        let scale = (x.clone() * w.clone()).abs().sum().into_scalar::<f64>();
+        assert!((mc - kp).abs() / scale < 2e-2, "MC {mc} vs KP {kp}");
     }
 
     #[test]

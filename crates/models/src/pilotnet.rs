@@ -214,7 +214,7 @@ mod tests {
         assert_eq!(y.dims(), [2, 1]);
         assert!(y
             .into_data()
-            .to_vec::<f32>()
+            .try_to_vec::<f32>()
             .unwrap()
             .iter()
             .all(|v| v.is_finite()));

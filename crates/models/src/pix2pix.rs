@@ -313,7 +313,7 @@ mod tests {
         let x = Tensor::<4>::random([2, 3, 32, 96], Distribution::Uniform(-1.0, 1.0), &d);
         let y = g.forward(x.clone());
         assert_eq!(y.dims(), [2, 1, 32, 96]);
-        let v = y.clone().into_data().to_vec::<f32>().unwrap();
+        let v = y.clone().into_data().try_to_vec::<f32>().unwrap();
         assert!(v.iter().all(|v| v.abs() <= 1.0));
         assert_eq!(dis.forward(x, y).dims(), [2, 1, 2, 10]);
     }
@@ -371,7 +371,7 @@ mod tests {
     }
 
     fn scalar(t: Tensor<1>) -> f64 {
-        t.into_data().to_vec::<f32>().unwrap()[0] as f64
+        t.into_data().try_to_vec::<f32>().unwrap()[0] as f64
     }
 
     #[test]

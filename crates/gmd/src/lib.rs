@@ -1,0 +1,27 @@
+//! gazenav's gaze-modulated-dropout study (Liu, Chen, Liu & Shi, "Using Eye Gaze to Enhance
+//! Generalization of Imitation Networks to Unseen Environments", IEEE TNNLS 2020), on the
+//! simulated walker: a PilotNet steering policy per command branch whose dropout after conv1 and
+//! conv2 keeps activations where the person looked (Eq. 1), against no gaze, uniform dropout,
+//! gaze as an input and a centre-blob control, with real (recorded) or estimated (Pix2Pix)
+//! gaze maps.
+//!
+//! - [`set`]: the tuples (crop, gaze map, action) as bytes, and the input normalisation;
+//! - [`variant`]: the Table II policies and their inputs and keep probabilities;
+//! - [`gaze_net`]: the Pix2Pix gaze network's training task and its estimated maps;
+//! - [`policy`]: the branched PilotNet, its training task for the engine, MAE;
+//! - [`uncertainty`]: MC-dropout variance (Eqs. 2–3) and the KP-scaling check.
+
+#![warn(missing_docs)]
+
+pub mod gaze_net;
+pub mod policy;
+pub mod set;
+pub mod uncertainty;
+pub mod variant;
+
+pub use policy::{mae_deg, predict, BranchedPilot, PilotTask};
+pub use set::{Normalisation, Split, TupleMeta, TupleSet};
+pub use variant::{GazeSource, ModelKind, Variant};
+
+#[cfg(test)]
+mod tests;
