@@ -4,6 +4,7 @@
 //! rename it into place only when [`RecordingWriter::finish`] succeeds, so an interrupted import
 //! or simulation never leaves a partial recording in a dataset.
 
+use crate::actions::Action;
 use crate::error::{DataError, MonotonicCheck, Result};
 use crate::rle::Rle;
 use crate::types::*;
@@ -29,6 +30,8 @@ pub mod files {
     pub const AGENTS: &str = "agents.jsonl";
     /// IMU samples.
     pub const IMU: &str = "imu.csv";
+    /// The expert controller's command per control step (simulated recordings only).
+    pub const ACTIONS: &str = "actions.csv";
 }
 
 const GAZE_HEADER: &str = "t_ns,x_px,y_px,worn,fixation_id,saccade_id,blink_id";
@@ -107,6 +110,7 @@ pub struct RecordingWriter {
     instances: Stream,
     agents: Stream,
     imu: Stream,
+    actions: Stream,
     finished: bool,
 }
 
@@ -149,6 +153,7 @@ impl RecordingWriter {
             instances: Stream::new(&tmp_dir, files::INSTANCES, ""),
             agents: Stream::new(&tmp_dir, files::AGENTS, ""),
             imu: Stream::new(&tmp_dir, files::IMU, IMU_HEADER),
+            actions: Stream::new(&tmp_dir, files::ACTIONS, crate::actions::ACTIONS_HEADER),
             meta,
             final_dir,
             tmp_dir,
@@ -265,6 +270,19 @@ impl RecordingWriter {
         )
     }
 
+    /// Appends the expert controller's command of one control step (`actions.csv`, created on
+    /// the first call: recordings without actions have no file). Angles and speed are written
+    /// in full (shortest round-trip) precision, so labels computed from the file are exact.
+    pub fn action(&mut self, a: &Action) -> Result<()> {
+        self.actions.line(
+            Some(a.t_ns),
+            format_args!(
+                "{},{},{},{},{}",
+                a.t_ns, a.heading_rad, a.cmd_heading_rad, a.cmd_speed_mps, a.mode
+            ),
+        )
+    }
+
     /// Flushes every stream, writes `meta.json` and moves the recording into place, replacing
     /// an older recording of the same id. Returns the recording's folder.
     pub fn finish(mut self) -> Result<PathBuf> {
@@ -278,6 +296,7 @@ impl RecordingWriter {
             &mut self.instances,
             &mut self.agents,
             &mut self.imu,
+            &mut self.actions,
         ] {
             s.close()?;
         }
@@ -351,7 +370,7 @@ pub struct Recording {
 }
 
 /// Splits a CSV line into fields (our files never quote), with its 1-based line number.
-fn csv_lines(
+pub(crate) fn csv_lines(
     path: &Path,
     header: &str,
 ) -> Result<Option<impl Iterator<Item = Result<(usize, String)>>>> {
@@ -380,7 +399,12 @@ fn csv_lines(
     })))
 }
 
-fn field<T: std::str::FromStr>(path: &Path, line: usize, name: &str, s: &str) -> Result<T> {
+pub(crate) fn field<T: std::str::FromStr>(
+    path: &Path,
+    line: usize,
+    name: &str,
+    s: &str,
+) -> Result<T> {
     s.trim()
         .parse::<T>()
         .map_err(|_| DataError::line(path, line, format!("field {name}: cannot parse {s:?}")))
@@ -399,7 +423,7 @@ fn opt_field<T: std::str::FromStr>(
     }
 }
 
-fn finite(path: &Path, line: usize, name: &str, v: f64) -> Result<f64> {
+pub(crate) fn finite(path: &Path, line: usize, name: &str, v: f64) -> Result<f64> {
     if v.is_finite() {
         Ok(v)
     } else {
@@ -411,7 +435,7 @@ fn finite(path: &Path, line: usize, name: &str, v: f64) -> Result<f64> {
     }
 }
 
-fn split<'a>(path: &Path, line: usize, l: &'a str, n: usize) -> Result<Vec<&'a str>> {
+pub(crate) fn split<'a>(path: &Path, line: usize, l: &'a str, n: usize) -> Result<Vec<&'a str>> {
     let parts: Vec<&str> = l.split(',').collect();
     if parts.len() != n {
         return Err(DataError::line(

@@ -3,6 +3,7 @@
 //!
 //! Every error names the file and the record or line it concerns ([`DataError`]).
 
+pub mod actions;
 pub mod atomic;
 pub mod camera;
 pub mod checksum;
@@ -18,6 +19,7 @@ pub mod time;
 pub mod types;
 pub mod video;
 
+pub use actions::Action;
 pub use atomic::{
     sweep_temporaries, write_atomic, write_atomic_to_path, write_atomic_with, write_dir_atomic,
 };
