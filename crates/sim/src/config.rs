@@ -68,6 +68,12 @@ pub struct SimConfig {
     pub gaze_world: GazeWorld,
     /// Seed of every random draw of the recording.
     pub seed: u64,
+    /// Seed of the lighting (sun, tint, haze) when it is to stay fixed across recordings, as
+    /// an environment of a generalisation study does; None (the default, and every recording
+    /// made before the field) draws it from `seed`. Not written when None, so older
+    /// configurations and their `meta.json` stay byte for byte the same.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lighting_seed: Option<u64>,
 }
 
 /// Gaze sampling rate, Hz (Neon's).
@@ -203,6 +209,7 @@ impl SimConfig {
             intent: IntentParams::default(),
             gaze_world: GazeWorld::Default,
             seed,
+            lighting_seed: None,
         }
     }
 }

@@ -129,6 +129,12 @@ pub trait Controller {
     fn intent(&self) -> Option<Intent> {
         None
     }
+    /// The controller's mode after its latest command, recorded every control step
+    /// (`actions.csv`): 0 by default; the scripted behaviours return 1 while their manoeuvre is
+    /// under way (Overtaking passing, Crossing holding a committed veer, Following swerving).
+    fn mode(&self) -> u8 {
+        0
+    }
 }
 
 /// Physical constants of the ego-walker.

@@ -7,7 +7,8 @@
 //! acts on only a reaction latency later; a head-mounted camera ([`head`]) with its IMU ([`imu`]) and a software
 //! renderer with exact instance masks ([`render`]). Recordings are written in the GazeNav format
 //! through `gazenav_data::RecordingWriter` ([`record`]); datasets and the default preset are in
-//! [`preset`]. Same seed and configuration give byte-identical files. See `docs/sim.md`.
+//! [`preset`], and steering labels from the expert's commands (`actions.csv`) in [`labels`].
+//! Same seed and configuration give byte-identical files. See `docs/sim.md`.
 
 pub mod behaviour;
 pub mod config;
@@ -20,6 +21,7 @@ pub mod geom;
 pub mod head;
 pub mod imu;
 pub mod intent;
+pub mod labels;
 pub mod orca;
 pub mod overlay;
 pub mod participant;

@@ -56,7 +56,8 @@ pub fn instance_of(m: &crate::render::SlotMask, width: u32, height: u32) -> Inst
 }
 
 /// Streams a [`World`] into a recording folder as it runs: frames with their instance masks and
-/// every agent, gaze, IMU, positions, events and the controller's intent. [`simulate_recording`]
+/// every agent, gaze, IMU, positions, events, the controller's commands (`actions.csv`) and its
+/// intent. [`simulate_recording`]
 /// drives it with the scripted walker; the closed-loop stage drives it with any controller, so an
 /// episode can be opened, exported and overlaid like a recording.
 pub struct Recorder {
@@ -176,6 +177,9 @@ impl Recorder {
         })?;
         for e in world.gaze.drain_events() {
             self.w.event(&e)?;
+        }
+        for a in world.drain_actions() {
+            self.w.action(&a)?;
         }
         let intent_err = |e| DataError::io(&self.intent_path, e);
         for (t, i) in world.drain_intents() {

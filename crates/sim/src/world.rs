@@ -20,7 +20,7 @@ use crate::intent::{Intent, IntentModel, LookRequest};
 use crate::render::{Body, Lighting, Placed, Renderer, SlotMask};
 use crate::scene::Scene;
 use crate::sfm::{boundary_force, pair_force, SfmParams};
-use gazenav_data::{Camera, GazeSample, Scenario};
+use gazenav_data::{Action, Camera, GazeSample, Scenario};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -71,6 +71,7 @@ pub struct World {
     interests: Vec<Interest>,
     look: Option<LookRequest>,
     intents: Vec<(i64, Option<Intent>)>,
+    actions: Vec<Action>,
     visible: Vec<PedObs>,
     heading_x: f64,
     window_speed: f64,
@@ -97,6 +98,21 @@ pub fn scripted_controller(cfg: &SimConfig, dir: f64) -> Box<dyn Controller> {
         BehaviourParams::Following(p) => Box::new(Following::new(p, dir).with_intent(m, pref)),
         BehaviourParams::Overtaking(p) => Box::new(Overtaking::new(p, dir).with_intent(m, pref)),
         BehaviourParams::Crossing(p) => Box::new(Crossing::new(p, dir).with_intent(m)),
+    }
+}
+
+/// The `actions.csv` row of a control step at `t_ns`: the heading the controller saw, the
+/// direction and speed of its command there (the heading itself when the speed is zero, where
+/// a direction is undefined) and its mode.
+pub fn action_row(t_ns: i64, ego: &EgoState, cmd: Command, mode: u8) -> Action {
+    let v = command_velocity(cmd, ego);
+    let speed = v.norm();
+    Action {
+        t_ns,
+        heading_rad: ego.heading,
+        cmd_heading_rad: if speed > 0.0 { v.angle() } else { ego.heading },
+        cmd_speed_mps: speed,
+        mode,
     }
 }
 
@@ -137,7 +153,7 @@ impl World {
             heading_x,
         );
         let cam = neon_camera(cfg.width, cfg.height, cfg.head.height_m, cfg.head.pitch_deg);
-        let light = Lighting::random(&mut stream(cfg.seed, 3));
+        let light = Lighting::random(&mut stream(cfg.lighting_seed.unwrap_or(cfg.seed), 3));
         let gaze = GazeModel::new(cfg.gaze, stream(cfg.seed, 2), &cam);
         World {
             head: Head::new(cfg.head),
@@ -152,6 +168,7 @@ impl World {
             interests: Vec::new(),
             look: None,
             intents: Vec::new(),
+            actions: Vec::new(),
             visible: Vec::new(),
             heading_x,
             window_speed: if crossing { 0.0 } else { speed },
@@ -226,6 +243,12 @@ impl World {
             self.interests = self.controller.interests();
             self.look = self.controller.look_request();
             self.intents.push((self.t_ns(), self.controller.intent()));
+            self.actions.push(action_row(
+                self.t_ns(),
+                &self.ego,
+                self.command,
+                self.controller.mode(),
+            ));
         }
         if self.steps.is_multiple_of(10) {
             let ego = self.ego_body();
@@ -389,6 +412,17 @@ impl World {
     /// The controller's intent at each control step since the last call, (time ns, intent).
     pub fn drain_intents(&mut self) -> Vec<(i64, Option<Intent>)> {
         std::mem::take(&mut self.intents)
+    }
+
+    /// The controller's latest command (from the last control step).
+    pub fn command(&self) -> Command {
+        self.command
+    }
+
+    /// The controller's command at each control step since the last call (the rows of
+    /// `actions.csv`).
+    pub fn drain_actions(&mut self) -> Vec<Action> {
+        std::mem::take(&mut self.actions)
     }
 
     /// Moves the clock to the next tick.

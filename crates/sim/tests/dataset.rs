@@ -40,6 +40,12 @@ fn same_seed_gives_byte_identical_files() {
     simulate_dataset(b.path(), &plan(&spec), &mut |_, _| {}).unwrap();
     let (fa, fb) = (files(a.path()), files(b.path()));
     assert_eq!(fa, fb);
+    // Every stream is compared, the expert's commands (`actions.csv`) included.
+    assert_eq!(
+        fa.iter().filter(|p| p.ends_with("actions.csv")).count(),
+        6,
+        "one actions.csv per recording"
+    );
     assert!(
         fa.len() > 6 * 90,
         "frames, streams and metadata of 6 recordings: {}",

@@ -342,4 +342,9 @@ impl Controller for Crossing {
     fn intent(&self) -> Option<Intent> {
         self.intent.current().copied()
     }
+
+    /// 1 while a veer is committed (passing behind someone).
+    fn mode(&self) -> u8 {
+        (self.last_t < self.committed_until) as u8
+    }
 }

@@ -47,6 +47,9 @@ impl Default for FollowingParams {
     }
 }
 
+/// Fastest turn of the following walker (lane keeping and swerves), °/s.
+pub const TURN_RATE_DEG_S: f64 = 60.0;
+
 /// The following controller.
 pub struct Following {
     /// Settings.
@@ -215,7 +218,7 @@ impl Controller for Following {
         let heading = turn_towards(
             ego.heading,
             target,
-            60f64.to_radians(),
+            TURN_RATE_DEG_S.to_radians(),
             super::steer::LEAD_S,
         );
         self.interests.clear();
@@ -254,5 +257,10 @@ impl Controller for Following {
 
     fn intent(&self) -> Option<Intent> {
         self.intent.current().copied()
+    }
+
+    /// 1 while swerving from an oncoming pedestrian.
+    fn mode(&self) -> u8 {
+        self.swerve.is_some() as u8
     }
 }

@@ -51,6 +51,9 @@ impl Default for OvertakingParams {
     }
 }
 
+/// Fastest turn of the overtaking walker (lane changes and keeping), °/s.
+pub const TURN_RATE_DEG_S: f64 = 70.0;
+
 /// The overtaking controller.
 pub struct Overtaking {
     /// Settings.
@@ -219,7 +222,7 @@ impl Controller for Overtaking {
         let heading = turn_towards(
             ego.heading,
             target,
-            70f64.to_radians(),
+            TURN_RATE_DEG_S.to_radians(),
             super::steer::LEAD_S,
         );
         self.interests.clear();
@@ -255,5 +258,10 @@ impl Controller for Overtaking {
 
     fn intent(&self) -> Option<Intent> {
         self.intent.current().copied()
+    }
+
+    /// 1 while passing a slower pedestrian.
+    fn mode(&self) -> u8 {
+        self.passing.is_some() as u8
     }
 }
