@@ -69,7 +69,7 @@ pub struct SimConfig {
     /// Seed of every random draw of the recording.
     pub seed: u64,
     /// Seed of the lighting (sun, tint, haze) when it is to stay fixed across recordings, as
-    /// an environment of a generalisation study does; None (the default, and every recording
+    /// an environment of `crate::environments` does; None (the default, and every recording
     /// made before the field) draws it from `seed`. Not written when None, so older
     /// configurations and their `meta.json` stay byte for byte the same.
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -7,13 +7,15 @@
 //! acts on only a reaction latency later; a head-mounted camera ([`head`]) with its IMU ([`imu`]) and a software
 //! renderer with exact instance masks ([`render`]). Recordings are written in the GazeNav format
 //! through `gazenav_data::RecordingWriter` ([`record`]); datasets and the default preset are in
-//! [`preset`], and steering labels from the expert's commands (`actions.csv`) in [`labels`].
+//! [`preset`], datasets of fixed environments (scene and lighting shared by their recordings) in
+//! [`environments`], and steering labels from the expert's commands (`actions.csv`) in [`labels`].
 //! Same seed and configuration give byte-identical files. See `docs/sim.md`.
 
 pub mod behaviour;
 pub mod config;
 pub mod crowd;
 pub mod ego;
+pub mod environments;
 pub mod error;
 pub mod gaze;
 pub mod gaze_obs;
