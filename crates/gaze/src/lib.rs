@@ -7,7 +7,8 @@
 //! * [`stats`]: Cohen's κ, Mann–Whitney U, summary statistics;
 //! * [`view`], [`table1`], [`coupling`]: the GazeNav paper's Table 1 and Fig. 4 on any dataset;
 //! * [`output`], [`report`]: atomic label/event files and the `gazenav analyze` report;
-//! * [`saliency`]: gaze heatmaps, sliding-window gaze maps and the MIT saliency benchmark metrics.
+//! * [`saliency`]: gaze heatmaps, sliding-window gaze maps and the MIT saliency benchmark metrics;
+//! * [`gtmap`]: ground-truth gaze maps over a cropped camera for gaze-modulated dropout.
 //!
 //! See `docs/gaze.md` for the definitions, defaults and measured figures.
 
@@ -16,6 +17,7 @@ pub mod coupling;
 pub mod detect;
 pub mod eval;
 pub mod eventstats;
+pub mod gtmap;
 pub mod headmotion;
 pub mod imu;
 pub mod output;

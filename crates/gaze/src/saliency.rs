@@ -149,6 +149,26 @@ pub fn window_points(
     gaze[lo..hi].iter().map(|g| g.1).collect()
 }
 
+/// Gaze points of the sliding window of `n_frames` frames **centred** on frame `i`, as Liu et
+/// al. (2020) describe it ("10 frames centered on the current frame"): frames `i − n/2 …
+/// i + n − n/2 − 1` (for 10: `i − 5 … i + 4`), each frame owning the time from its own
+/// timestamp to the next one's, so every point with a time in `[t[i − n/2], t[i + n − n/2])`.
+/// The window is clipped at the ends of the recording (from the first point before frame 0,
+/// to the last point after the last frame). [`window_points`] is the window ending at `i`.
+pub fn window_points_centred(
+    frame_t: &[i64],
+    gaze: &[(i64, (f64, f64))],
+    i: usize,
+    n_frames: usize,
+) -> Vec<(f64, f64)> {
+    let (before, after) = (n_frames / 2, n_frames - n_frames / 2);
+    let start = i.checked_sub(before).map_or(i64::MIN, |k| frame_t[k]);
+    let end = frame_t.get(i + after).copied().unwrap_or(i64::MAX);
+    let lo = gaze.partition_point(|g| g.0 < start);
+    let hi = gaze.partition_point(|g| g.0 < end);
+    gaze[lo..hi].iter().map(|g| g.1).collect()
+}
+
 fn sum(v: &[f64]) -> f64 {
     v.iter().sum()
 }
@@ -335,5 +355,55 @@ mod tests {
         let g = [(5, (1.0, 1.0)), (15, (2.0, 2.0)), (25, (3.0, 3.0))];
         assert_eq!(window_points(&f, &g, 3, 2), vec![(2.0, 2.0), (3.0, 3.0)]);
         assert_eq!(window_points(&f, &g, 1, 10), vec![(1.0, 1.0)]);
+
+        // Through a camera: the pixel k px right of the principal point is atan(k / fx) away,
+        // whatever the resolution; the value there is exp(−(θ/σ)²/2) with θ in degrees. (Odd
+        // sizes put a pixel centre on the principal point.)
+        for (w, h) in [(201u32, 151u32), (401, 301)] {
+            let cam = gazenav_data::Camera::pinhole_fov(w, h, 103.0, 77.0);
+            let proj = Projection::Camera(cam.clone());
+            let grid = RayGrid::new(&proj, w as usize, h as usize);
+            let (cx, cy) = (w as usize / 2, h as usize / 2);
+            let m = grid.gaze_map(&proj, &[(cx as f64 + 0.5, cy as f64 + 0.5)], 2.6);
+            assert!((m.data[cy * w as usize + cx] - 1.0).abs() < 1e-12);
+            for k in [2usize, 4, 7] {
+                let theta = (k as f64 / cam.fx).atan().to_degrees();
+                let want = (-0.5 * (theta / 2.6).powi(2)).exp();
+                let v = m.data[cy * w as usize + cx + k];
+                assert!((v - want).abs() < 1e-9, "{w}: {k} px: {v} vs {want}");
+            }
+        }
+    }
+
+    #[test]
+    fn centred_window_picks_frames_i_minus_5_to_i_plus_4() {
+        // 30 frames 10 ns apart; three points per frame, at its start and inside it, tagged
+        // with the frame.
+        let f: Vec<i64> = (0..30).map(|j| j * 10).collect();
+        let g: Vec<(i64, (f64, f64))> = (0..30)
+            .flat_map(|j| [0, 3, 9].map(|d| (j * 10 + d, (j as f64, d as f64))))
+            .collect();
+        let frames = |pts: Vec<(f64, f64)>| {
+            let mut v: Vec<i64> = pts.iter().map(|p| p.0 as i64).collect();
+            v.dedup();
+            v
+        };
+        let w = window_points_centred(&f, &g, 12, 10);
+        assert_eq!(w.len(), 30, "10 whole frames");
+        assert_eq!(frames(w), (7..=16).collect::<Vec<_>>());
+        // Clipped at the ends.
+        assert_eq!(
+            frames(window_points_centred(&f, &g, 2, 10)),
+            (0..=6).collect::<Vec<_>>()
+        );
+        assert_eq!(
+            frames(window_points_centred(&f, &g, 27, 10)),
+            (22..=29).collect::<Vec<_>>()
+        );
+        // The ending window of the same frame is another one: times (t[2], t[12]].
+        assert_eq!(
+            frames(window_points(&f, &g, 12, 10)),
+            (2..=12).collect::<Vec<_>>()
+        );
     }
 }
