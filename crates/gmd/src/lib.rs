@@ -9,18 +9,24 @@
 //! - [`variant`]: the Table II policies and their inputs and keep probabilities;
 //! - [`gaze_net`]: the Pix2Pix gaze network's training task and its estimated maps;
 //! - [`policy`]: the branched PilotNet, its training task for the engine, MAE;
+//! - [`build`]: tuples from simulated environment recordings (crops, centred GT maps, labels);
+//! - [`study`], [`store`]: the resumable study (Tables I, II, IV) and its files;
 //! - [`uncertainty`]: MC-dropout variance (Eqs. 2–3) and the KP-scaling check.
 
 #![warn(missing_docs)]
 
+pub mod build;
 pub mod gaze_net;
 pub mod policy;
 pub mod set;
+pub mod store;
+pub mod study;
 pub mod uncertainty;
 pub mod variant;
 
 pub use policy::{mae_deg, predict, BranchedPilot, PilotTask};
 pub use set::{Normalisation, Split, TupleMeta, TupleSet};
+pub use study::{run_study, Study, StudyConfig, StudyProgress};
 pub use variant::{GazeSource, ModelKind, Variant};
 
 #[cfg(test)]

@@ -1,0 +1,695 @@
+//! The study, end to end and resumable: simulate the environments dataset, cut tuples, train
+//! the gaze network (Table I), train every policy of Table II over several seeds, MC-dropout
+//! uncertainty (Table IV), and write `results.json` in the format.
+//!
+//! Every stage leaves its result in the output folder, written atomically, and is skipped when
+//! its result is there: a killed study run again continues where it stopped (training resumes
+//! from the engine's last epoch checkpoint). `study.json` records the configuration; a run with
+//! a different one in the same folder is refused.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use burn::module::Module;
+use burn::tensor::Device;
+use gazenav_data::{Recording, Scenario};
+use gazenav_engine::{fit, init_seed, Checkpoints, FitConfig, Progress, Schedule};
+use gazenav_gaze::saliency::{cc, kl_div};
+use gazenav_models::pix2pix::Pix2PixConfig;
+use gazenav_sim::environments::{plan_environments, planned, EnvironmentsSpec};
+use serde::{Deserialize, Serialize};
+
+use crate::build::{build_set, BuildConfig};
+use crate::gaze_net::{estimate_maps, predicted_maps, real_maps, GazeNet, GazeNetTask};
+use crate::policy::{mae_deg, predict, BranchedPilot, PilotTask};
+use crate::set::{Split, TupleSet, CROP_H, CROP_W};
+use crate::store;
+use crate::uncertainty::{mc_dropout, McDropout};
+use crate::variant::{GazeSource, ModelKind, Variant};
+
+/// Errors of the study.
+pub type Result<T> = std::result::Result<T, StudyError>;
+
+/// Why the study stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum StudyError {
+    /// Reading or writing data.
+    #[error(transparent)]
+    Data(#[from] gazenav_data::DataError),
+    /// Simulating.
+    #[error(transparent)]
+    Sim(#[from] gazenav_sim::SimError),
+    /// Building tuples.
+    #[error(transparent)]
+    Build(#[from] crate::build::BuildError),
+    /// Training.
+    #[error(transparent)]
+    Engine(#[from] gazenav_engine::EngineError),
+    /// A configuration that cannot run.
+    #[error("{0}")]
+    Invalid(String),
+}
+
+/// Everything that fixes a study's numbers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StudyConfig {
+    /// Preset name this configuration came from.
+    pub preset: String,
+    /// Scenario (`overtaking` or `crossing`).
+    pub scenario: String,
+    /// Simulated participants.
+    pub participants: usize,
+    /// Trials per participant and environment.
+    pub trials: usize,
+    /// Trials trained on (the rest of the training environments' trials are the seen test).
+    pub train_trials: usize,
+    /// Seconds per recording.
+    pub seconds: f64,
+    /// Dataset seed.
+    pub data_seed: u64,
+    /// Every `stride`-th frame is a tuple.
+    pub stride: usize,
+    /// Gaze-network preset (`tiny`, `paper`).
+    pub gaze_net: String,
+    /// Gaze-network epochs.
+    pub gaze_epochs: usize,
+    /// Size of the balanced gaze-network training subset.
+    pub gaze_tuples: usize,
+    /// Policy epochs.
+    pub epochs: usize,
+    /// Policy learning rate (Adam).
+    pub lr: f64,
+    /// Policy batch (the paper: 128).
+    pub batch: usize,
+    /// Command branches (2: following / passing, as the paper's two networks).
+    pub branches: usize,
+    /// Run seeds of Table II (paired: every policy sees the same seeds).
+    pub seeds: Vec<u64>,
+    /// MC-dropout passes (Table IV).
+    pub mc_passes: usize,
+    /// Test tuples per split for Table IV and Table I (evenly spaced).
+    pub eval_tuples: usize,
+    /// Threads for tuple building.
+    pub threads: usize,
+}
+
+impl StudyConfig {
+    /// The study's size on two CPU cores: 4 participants × 4 trials × 36 s per environment
+    /// (80 recordings), every 2nd frame, Pix2Pix tiny, 3 seeds.
+    pub fn study() -> Self {
+        StudyConfig {
+            preset: "study".into(),
+            scenario: "overtaking".into(),
+            participants: 4,
+            trials: 4,
+            train_trials: 2,
+            seconds: 36.0,
+            data_seed: 1,
+            stride: 2,
+            gaze_net: "tiny".into(),
+            gaze_epochs: 10,
+            gaze_tuples: 1800,
+            epochs: 5,
+            lr: 3e-4,
+            batch: 128,
+            branches: 2,
+            seeds: vec![0, 1, 2],
+            mc_passes: 50,
+            eval_tuples: 300,
+            threads: 2,
+        }
+    }
+
+    /// A run that finishes in about a minute (tests, CI): 2 participants × 3 trials × 4 s.
+    pub fn tiny() -> Self {
+        StudyConfig {
+            preset: "tiny".into(),
+            participants: 2,
+            trials: 3,
+            seconds: 4.0,
+            stride: 3,
+            gaze_epochs: 1,
+            gaze_tuples: 32,
+            epochs: 1,
+            batch: 16,
+            seeds: vec![0],
+            mc_passes: 5,
+            eval_tuples: 20,
+            ..Self::study()
+        }
+    }
+
+    /// The preset called `name` (`tiny`, `study`).
+    pub fn by_name(name: &str) -> Option<Self> {
+        match name {
+            "tiny" => Some(Self::tiny()),
+            "study" => Some(Self::study()),
+            _ => None,
+        }
+    }
+
+    fn scenario(&self) -> Result<Scenario> {
+        Scenario::GAZENAV
+            .into_iter()
+            .find(|s| s.name() == self.scenario)
+            .ok_or_else(|| StudyError::Invalid(format!("unknown scenario {:?}", self.scenario)))
+    }
+
+    fn env_spec(&self) -> Result<EnvironmentsSpec> {
+        Ok(EnvironmentsSpec {
+            participants: self.participants,
+            trials: self.trials,
+            train_trials: self.train_trials,
+            seconds: self.seconds,
+            ..EnvironmentsSpec::study(self.scenario()?, self.data_seed)
+        })
+    }
+}
+
+/// The policies of Table II, in table order.
+pub fn table2_variants(centre_sigma_px: f64) -> Vec<Variant> {
+    use GazeSource::*;
+    use ModelKind::*;
+    [
+        (NoGaze, None),
+        (UniformDropout, None),
+        (GazeInput, Real),
+        (GazeInput, Estimated),
+        (GazeDropout, Real),
+        (GazeDropout, Estimated),
+        (CentreDropout, None),
+    ]
+    .into_iter()
+    .map(|(k, g)| Variant::paper(k, g, centre_sigma_px))
+    .collect()
+}
+
+/// One trained policy's figures.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunResult {
+    /// The policy.
+    pub variant: Variant,
+    /// Run seed.
+    pub seed: u64,
+    /// MAE in degrees by split (`seen`, `unseen`, `validation`).
+    pub mae_deg: BTreeMap<String, f64>,
+    /// MC dropout by split (policies with dropout).
+    pub mc: BTreeMap<String, McDropout>,
+    /// Training wall time, s.
+    pub train_s: f64,
+}
+
+/// Table I's figures for one split: KL and CC of the estimated maps and of the centre blob
+/// against the recorded maps, at the gaze network's resolution.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MapScores {
+    /// Split name.
+    pub split: String,
+    /// Tuples scored.
+    pub n: usize,
+    /// Mean KL, Pix2Pix.
+    pub kl_pix2pix: f64,
+    /// Mean CC, Pix2Pix.
+    pub cc_pix2pix: f64,
+    /// Mean KL, centre blob.
+    pub kl_centre: f64,
+    /// Mean CC, centre blob.
+    pub cc_centre: f64,
+}
+
+/// Progress lines of the study's stages.
+pub trait StudyProgress: Progress {
+    /// A stage started or advanced.
+    fn stage(&mut self, what: &str);
+}
+
+fn spaced(idx: &[usize], n: usize) -> Vec<usize> {
+    if idx.len() <= n {
+        return idx.to_vec();
+    }
+    (0..n).map(|k| idx[k * idx.len() / n]).collect()
+}
+
+/// σ of the centre blob, crop pixels: the isotropic Gaussian about the crop centre fitted to the
+/// training tuples' gaze peaks, √(mean r² / 2). Taken from the data, never from a test score
+/// (the paper grid-searched it on validation; that costs a training per σ).
+pub fn centre_sigma(set: &TupleSet, train: &[usize]) -> f64 {
+    let (cx, cy) = ((CROP_W as f64 - 1.0) / 2.0, (CROP_H as f64 - 1.0) / 2.0);
+    let r2: Vec<f64> = train
+        .iter()
+        .filter_map(|&i| set.meta[i].gaze_xy)
+        .map(|(x, y)| (x as f64 - cx).powi(2) + (y as f64 - cy).powi(2))
+        .collect();
+    if r2.is_empty() {
+        return CROP_H as f64 / 4.0;
+    }
+    (r2.iter().sum::<f64>() / r2.len() as f64 / 2.0).sqrt()
+}
+
+/// A gaze-network training subset balanced over where people look (the paper balances its set,
+/// "as the eye gaze was located at the center of the visual scene most of the time", without
+/// saying how): the crop is cut into a 3×3 grid, tuples are binned by their map's peak, and
+/// bins are drawn from in turn (a bin that runs out stops contributing) up to `n` tuples.
+/// Deterministic: within a bin tuples are taken evenly spaced.
+pub fn balanced_subset(set: &TupleSet, train: &[usize], n: usize) -> Vec<usize> {
+    let mut bins: Vec<Vec<usize>> = vec![vec![]; 9];
+    for &i in train {
+        if let Some((x, y)) = set.meta[i].gaze_xy {
+            let bx = ((x as usize * 3) / CROP_W).min(2);
+            let by = ((y as usize * 3) / CROP_H).min(2);
+            bins[by * 3 + bx].push(i);
+        }
+    }
+    // Equal shares, the remainder going to bins with tuples left.
+    let mut take = vec![0usize; 9];
+    let mut left = n.min(bins.iter().map(Vec::len).sum());
+    while left > 0 {
+        let open: Vec<usize> = (0..9).filter(|&b| take[b] < bins[b].len()).collect();
+        let share = (left / open.len()).max(1);
+        for b in open {
+            let t = share.min(bins[b].len() - take[b]).min(left);
+            take[b] += t;
+            left -= t;
+            if left == 0 {
+                break;
+            }
+        }
+    }
+    let mut out: Vec<usize> = bins
+        .iter()
+        .zip(&take)
+        .flat_map(|(bin, &t)| spaced(bin, t))
+        .collect();
+    out.sort_unstable();
+    out
+}
+
+/// Runs (or continues) the study in `out`.
+pub fn run_study(cfg: &StudyConfig, out: &Path, progress: &mut dyn StudyProgress) -> Result<Study> {
+    std::fs::create_dir_all(out).map_err(|e| gazenav_data::DataError::io(out, e))?;
+    let cfg_path = out.join("study.json");
+    if cfg_path.exists() {
+        let saved: StudyConfig = store::read_json(&cfg_path)?;
+        if &saved != cfg {
+            return Err(StudyError::Invalid(format!(
+                "{} holds a study with another configuration (preset {:?}); use another --out",
+                out.display(),
+                saved.preset
+            )));
+        }
+    } else {
+        store::write_json(&cfg_path, cfg)?;
+    }
+    let t_start = Instant::now();
+    // 1. Data.
+    let plan = plan_environments(&cfg.env_spec()?);
+    progress.stage(&format!("simulating {} recordings", plan.len()));
+    let dirs: Vec<PathBuf> =
+        gazenav_sim::preset::simulate_dataset(&out.join("data"), &planned(&plan), &mut |_, _| {})?;
+    // 2. Tuples.
+    let tuples = out.join("tuples");
+    let mut set = match store::read_set(&tuples)? {
+        Some(s) => s,
+        None => {
+            progress.stage("cutting tuples and ground-truth maps");
+            let b = BuildConfig {
+                stride: cfg.stride,
+                ..BuildConfig::default()
+            };
+            let s = build_set(&dirs, &plan, &b, cfg.threads, &|_, _| {})?;
+            store::write_set(&tuples, &s)?;
+            s
+        }
+    };
+    let train = set.indices(Split::Train);
+    if train.is_empty() {
+        return Err(StudyError::Invalid(
+            "the study has no training tuples".into(),
+        ));
+    }
+    let deg = theta_max_deg(&dirs[0])?;
+    let sigma_c = centre_sigma(&set, &train);
+    // 3. Gaze network.
+    let pcfg = Pix2PixConfig::by_name(&cfg.gaze_net)
+        .ok_or_else(|| StudyError::Invalid(format!("unknown gaze network {:?}", cfg.gaze_net)))?;
+    let gdir = out.join("gaze_net");
+    let est_path = tuples.join("est_maps.bin");
+    let table1_path = gdir.join("table1.json");
+    if !est_path.exists() || !table1_path.exists() {
+        let dev = Device::flex().autodiff();
+        let subset = balanced_subset(&set, &train, cfg.gaze_tuples);
+        progress.stage(&format!("gaze network on {} balanced tuples", subset.len()));
+        let task = GazeNetTask {
+            set: &set,
+            train: subset,
+            cfg: pcfg.clone(),
+            batch_size: crate::gaze_net::PAPER_BATCH,
+        };
+        let fc = FitConfig {
+            schedule: Schedule::LinearDecay {
+                constant_epochs: cfg.gaze_epochs / 2,
+            },
+            weight_decay: 0.0,
+            clip: f64::INFINITY,
+            beta1: 0.5,
+            seed: cfg.data_seed,
+            ..FitConfig::new(cfg.gaze_epochs, 2e-4)
+        };
+        init_seed(&dev, cfg.data_seed, 0);
+        let m = GazeNet::init(&pcfg, &dev);
+        let (m, _) = fit(
+            &task,
+            m,
+            &fc,
+            0,
+            "pix2pix",
+            &gdir.join("ckpt"),
+            true,
+            &dev,
+            progress,
+        )?;
+        let g = m.g.valid();
+        let inner = Device::flex();
+        progress.stage("estimating gaze maps");
+        let all: Vec<usize> = (0..set.len()).collect();
+        let maps = estimate_maps(&g, &pcfg, &set, &all, 64, &inner);
+        let t1: Vec<MapScores> = [Split::Seen, Split::Unseen]
+            .into_iter()
+            .map(|s| {
+                let idx = spaced(&set.indices(s), cfg.eval_tuples);
+                map_scores(&g, &pcfg, &set, &idx, sigma_c, s, &inner)
+            })
+            .collect();
+        store::write_json(&table1_path, &t1)?;
+        store::write_est_maps(&est_path, &maps)?;
+    }
+    set.est_maps = Some(store::read_est_maps(&est_path, set.len())?);
+    let table1: Vec<MapScores> = store::read_json(&table1_path)?;
+    // 4. Policies.
+    let norm = set.channel_stats(&train);
+    let val = set.indices(Split::Validation);
+    let mut runs = vec![];
+    for &seed in &cfg.seeds {
+        for v in table2_variants(sigma_c) {
+            let dir = out
+                .join("runs")
+                .join(v.label())
+                .join(format!("seed-{seed}"));
+            let rp = dir.join("result.json");
+            if rp.exists() {
+                runs.push(store::read_json(&rp)?);
+                continue;
+            }
+            progress.stage(&format!("{} seed {seed}", v.label()));
+            let t0 = Instant::now();
+            let task = PilotTask {
+                set: &set,
+                train: train.clone(),
+                val: val.clone(),
+                variant: v,
+                norm,
+                batch_size: cfg.batch,
+                branches: cfg.branches,
+                deg_per_unit: deg,
+            };
+            let fc = FitConfig {
+                schedule: Schedule::Constant,
+                weight_decay: 0.0,
+                clip: f64::INFINITY,
+                seed,
+                checkpoints: Checkpoints::default(),
+                ..FitConfig::new(cfg.epochs, cfg.lr)
+            };
+            let dev = Device::flex().autodiff();
+            init_seed(&dev, seed, 0);
+            let m = BranchedPilot::init(&v, cfg.branches, &dev);
+            let (m, _) = fit(
+                &task,
+                m,
+                &fc,
+                0,
+                &v.label(),
+                &dir.join("ckpt"),
+                true,
+                &dev,
+                progress,
+            )?;
+            let m = m.valid();
+            let inner = Device::flex();
+            let mut mae = BTreeMap::new();
+            let mut mc = BTreeMap::new();
+            for s in [Split::Validation, Split::Seen, Split::Unseen] {
+                let idx = set.indices(s);
+                if idx.is_empty() {
+                    continue;
+                }
+                let p = predict(
+                    &m,
+                    &v,
+                    &set,
+                    &idx,
+                    &norm,
+                    gazenav_models::DropoutPass::Expectation,
+                    256,
+                    &inner,
+                );
+                mae.insert(s.name().to_string(), mae_deg(&set, &idx, &p, deg));
+                if v.kind != ModelKind::NoGaze
+                    && v.kind != ModelKind::GazeInput
+                    && s != Split::Validation
+                {
+                    inner.seed(seed ^ 0x5EED);
+                    let e = spaced(&idx, cfg.eval_tuples);
+                    mc.insert(
+                        s.name().to_string(),
+                        mc_dropout(&m, &v, &set, &e, &norm, cfg.mc_passes, deg, &inner),
+                    );
+                }
+            }
+            let r = RunResult {
+                variant: v,
+                seed,
+                mae_deg: mae,
+                mc,
+                train_s: t0.elapsed().as_secs_f64(),
+            };
+            store::write_json(&rp, &r)?;
+            // Read back: serde_json's float parsing is not an exact round trip, and a resumed
+            // study reads every result from its file.
+            runs.push(store::read_json(&rp)?);
+        }
+    }
+    let references = references(&set, &train, deg);
+    let study = Study {
+        config: cfg.clone(),
+        deg_per_unit: deg,
+        centre_sigma_px: sigma_c,
+        tuples: split_counts(&set),
+        table1,
+        runs,
+        references,
+        wall_s: t_start.elapsed().as_secs_f64(),
+    };
+    store::write_json(&out.join("results.json"), &study.results_json())?;
+    Ok(study)
+}
+
+fn theta_max_deg(dir: &Path) -> Result<f64> {
+    let rec = Recording::open(dir)?;
+    gazenav_sim::labels::recording_steer_scale(&rec)
+        .map(f64::to_degrees)
+        .ok_or_else(|| StudyError::Invalid(format!("{}: no steering scale", dir.display())))
+}
+
+fn split_counts(set: &TupleSet) -> BTreeMap<String, usize> {
+    let mut m = BTreeMap::new();
+    for t in &set.meta {
+        *m.entry(t.split.name().to_string()).or_insert(0) += 1;
+    }
+    m
+}
+
+/// Zero steering and the training mean as references (MAE in degrees by split).
+fn references(
+    set: &TupleSet,
+    train: &[usize],
+    deg: f64,
+) -> BTreeMap<String, BTreeMap<String, f64>> {
+    let mean = train
+        .iter()
+        .map(|&i| set.meta[i].steering as f64)
+        .sum::<f64>()
+        / train.len() as f64;
+    let mut out = BTreeMap::new();
+    for (name, value) in [("zero_steering", 0.0), ("training_mean", mean)] {
+        let mut m = BTreeMap::new();
+        for s in [Split::Seen, Split::Unseen] {
+            let idx = set.indices(s);
+            let p = vec![value as f32; idx.len()];
+            m.insert(s.name().to_string(), mae_deg(set, &idx, &p, deg));
+        }
+        out.insert(name.to_string(), m);
+    }
+    out
+}
+
+fn map_scores(
+    g: &gazenav_models::pix2pix::UnetGenerator,
+    pcfg: &Pix2PixConfig,
+    set: &TupleSet,
+    idx: &[usize],
+    sigma_c: f64,
+    split: Split,
+    dev: &Device,
+) -> MapScores {
+    let pred = predicted_maps(g, pcfg, set, idx, 64, dev);
+    let [h, w] = pcfg.input;
+    let gt = real_maps(set, idx, pcfg.input, dev)
+        .into_data()
+        .try_to_vec::<f32>()
+        .expect("f32");
+    // The centre blob at the network's resolution (σ scaled with the rows).
+    let blob = gazenav_models::gmd::centre_blob(h, w, sigma_c * h as f64 / CROP_H as f64, dev)
+        .into_data()
+        .try_to_vec::<f32>()
+        .expect("f32");
+    let blob: Vec<f64> = blob.iter().map(|&v| v as f64).collect();
+    let (mut kp, mut cp, mut kc, mut cc_c, mut n) = (0.0, 0.0, 0.0, 0.0, 0usize);
+    for (k, p) in pred.iter().enumerate() {
+        let t: Vec<f64> = gt[k * h * w..(k + 1) * h * w]
+            .iter()
+            .map(|&v| v as f64)
+            .collect();
+        let (c1, c2) = (cc(p, &t), cc(&blob, &t));
+        if !(c1.is_finite() && c2.is_finite()) {
+            continue; // an empty (blink-only) target map has no location
+        }
+        kp += kl_div(p, &t);
+        cp += c1;
+        kc += kl_div(&blob, &t);
+        cc_c += c2;
+        n += 1;
+    }
+    let d = n.max(1) as f64;
+    MapScores {
+        split: split.name().into(),
+        n,
+        kl_pix2pix: kp / d,
+        cc_pix2pix: cp / d,
+        kl_centre: kc / d,
+        cc_centre: cc_c / d,
+    }
+}
+
+/// A finished (or partly finished) study.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Study {
+    /// Its configuration.
+    pub config: StudyConfig,
+    /// Degrees per steering unit (θ_max).
+    pub deg_per_unit: f64,
+    /// σ of the centre blob, crop pixels.
+    pub centre_sigma_px: f64,
+    /// Tuples per split.
+    pub tuples: BTreeMap<String, usize>,
+    /// Table I.
+    pub table1: Vec<MapScores>,
+    /// Every trained policy.
+    pub runs: Vec<RunResult>,
+    /// Zero-steering and training-mean MAE.
+    pub references: BTreeMap<String, BTreeMap<String, f64>>,
+    /// Wall time of this invocation, s.
+    pub wall_s: f64,
+}
+
+fn mean_sd(v: &[f64]) -> (f64, f64) {
+    let n = v.len() as f64;
+    let m = v.iter().sum::<f64>() / n.max(1.0);
+    let sd = if v.len() > 1 {
+        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+    } else {
+        0.0
+    };
+    (m, sd)
+}
+
+impl Study {
+    /// Table II rows: (variant, split, per-seed MAE in seed order).
+    pub fn table2(&self) -> Vec<(Variant, String, Vec<(u64, f64)>)> {
+        let mut rows = vec![];
+        for v in table2_variants(self.centre_sigma_px) {
+            for s in ["seen", "unseen"] {
+                let per: Vec<(u64, f64)> = self
+                    .runs
+                    .iter()
+                    .filter(|r| r.variant.label() == v.label())
+                    .filter_map(|r| r.mae_deg.get(s).map(|&m| (r.seed, m)))
+                    .collect();
+                if !per.is_empty() {
+                    rows.push((v, s.to_string(), per));
+                }
+            }
+        }
+        rows
+    }
+
+    /// `results.json` in the format (`table1`, `table2`, `table4`; `table3` empty until
+    /// the closed loop runs), plus the study's context.
+    pub fn results_json(&self) -> serde_json::Value {
+        use serde_json::json;
+        let mut t1 = vec![];
+        for s in &self.table1 {
+            t1.push(json!({"model": "pix2pix", "split": s.split, "kl": s.kl_pix2pix, "cc": s.cc_pix2pix, "n": s.n}));
+            t1.push(json!({"model": "centre_blob", "split": s.split, "kl": s.kl_centre, "cc": s.cc_centre, "n": s.n}));
+        }
+        let t2: Vec<_> = self
+            .table2()
+            .into_iter()
+            .map(|(v, split, per)| {
+                let vals: Vec<f64> = per.iter().map(|p| p.1).collect();
+                let (m, sd) = mean_sd(&vals);
+                json!({"model": v.kind.name(), "gaze": v.gaze.name(), "split": split,
+                       "mae_deg": {"mean": m, "sd": sd},
+                       "seeds": per.iter().map(|p| json!({"seed": p.0, "mae_deg": p.1})).collect::<Vec<_>>()})
+            })
+            .collect();
+        let mut t4 = vec![];
+        for v in table2_variants(self.centre_sigma_px) {
+            for s in ["seen", "unseen"] {
+                let per: Vec<&McDropout> = self
+                    .runs
+                    .iter()
+                    .filter(|r| r.variant.label() == v.label())
+                    .filter_map(|r| r.mc.get(s))
+                    .collect();
+                if per.is_empty() {
+                    continue;
+                }
+                let var: Vec<f64> = per.iter().map(|m| m.variance_deg2).collect();
+                let gap: Vec<f64> = per
+                    .iter()
+                    .map(|m| (m.mae_mc_deg - m.mae_kp_deg).abs())
+                    .collect();
+                t4.push(
+                    json!({"model": v.kind.name(), "gaze": v.gaze.name(), "dp": v.dp, "split": s,
+                               "uncertainty": mean_sd(&var).0, "uncertainty_unit": "deg^2",
+                               "passes": per[0].passes,
+                               "kp_vs_mc_mae_gap_deg": mean_sd(&gap).0, "seeds": per.len()}),
+                );
+            }
+        }
+        json!({
+            "protocol": "gazenav simulator, environments study (docs/gmd.md)",
+            "config": self.config,
+            "deg_per_unit": self.deg_per_unit,
+            "centre_sigma_px": self.centre_sigma_px,
+            "tuples": self.tuples,
+            "references": self.references,
+            "table1": t1,
+            "table2": t2,
+            "table3": [],
+            "table4": t4,
+        })
+    }
+}

@@ -1,0 +1,63 @@
+//! The tiny study end to end: every table filled, the JSON fields, and a second run in
+//! the same folder that reads every stage back and writes the same results.
+
+use gazenav_engine::{EpochLog, Progress};
+use gazenav_gmd::{run_study, StudyConfig, StudyProgress};
+
+struct Log(Vec<String>);
+impl Progress for Log {
+    fn epoch_start(&mut self, _: &str, _: usize, _: usize, _: usize) {}
+    fn batch(&mut self, _: f64, _: &[(&str, f64)]) {}
+    fn epoch_end(&mut self, label: &str, log: &EpochLog) {
+        self.0
+            .push(format!("{label} epoch {} loss {}", log.epoch, log.loss));
+    }
+}
+impl StudyProgress for Log {
+    fn stage(&mut self, what: &str) {
+        self.0.push(what.to_string());
+    }
+}
+
+#[test]
+fn the_tiny_study_fills_every_table_and_resumes_to_the_same_results() {
+    let d = tempfile::tempdir().unwrap();
+    let cfg = StudyConfig::tiny();
+    let mut log = Log(vec![]);
+    let t0 = std::time::Instant::now();
+    let s = run_study(&cfg, d.path(), &mut log).unwrap();
+    eprintln!(
+        "tiny study {:.1} s: {:?}",
+        t0.elapsed().as_secs_f64(),
+        s.tuples
+    );
+    let j = s.results_json();
+    for t in ["table1", "table2", "table4"] {
+        assert!(!j[t].as_array().unwrap().is_empty(), "{t} empty");
+    }
+    let row = &j["table2"][0];
+    for k in ["model", "gaze", "split", "mae_deg", "seeds"] {
+        assert!(!row[k].is_null(), "table2 row lacks {k}");
+    }
+    assert!(row["mae_deg"]["mean"].as_f64().unwrap().is_finite());
+    let models: std::collections::BTreeSet<&str> = j["table2"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["model"].as_str().unwrap())
+        .collect();
+    assert_eq!(models.len(), 5, "{models:?}");
+    let first = std::fs::read_to_string(d.path().join("results.json")).unwrap();
+    // Again: nothing is trained, the same results are written.
+    let mut log2 = Log(vec![]);
+    run_study(&cfg, d.path(), &mut log2).unwrap();
+    assert!(!log2.0.iter().any(|l| l.contains("epoch")), "{:?}", log2.0);
+    let again = std::fs::read_to_string(d.path().join("results.json")).unwrap();
+    assert!(again == first, "results.json changed on resume");
+    // Another configuration in the same folder is refused.
+    let other = StudyConfig { epochs: 2, ..cfg };
+    let e = run_study(&other, d.path(), &mut Log(vec![]))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("another configuration"), "{e}");
+}
