@@ -12,6 +12,7 @@ mod cmd_drive_learned;
 mod cmd_events;
 mod cmd_experiment;
 mod cmd_export;
+mod cmd_gmd;
 mod cmd_simulate;
 mod cmd_track;
 mod cmd_train;
@@ -68,6 +69,10 @@ enum Command {
     /// Export a recording or a closed-loop episode (MCAP for Foxglove Studio).
     #[command(subcommand)]
     Export(cmd_export::ExportCommand),
+    /// Gaze-modulated dropout (Liu et al. 2020): PilotNet steering with gaze-shaped dropout,
+    /// Pix2Pix gaze maps, seen and unseen environments.
+    #[command(subcommand)]
+    Gmd(cmd_gmd::GmdCommand),
 }
 
 fn main() {
@@ -101,6 +106,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::TrackEval(a) => cmd_track::run_eval(a),
         Command::Traj(a) => cmd_traj::run(a),
         Command::Export(c) => cmd_export::run(c),
+        Command::Gmd(c) => cmd_gmd::run(c),
     }
 }
 

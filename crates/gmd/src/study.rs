@@ -84,7 +84,8 @@ pub struct StudyConfig {
     pub batch: usize,
     /// Command branches (2: following / passing, as the paper's two networks).
     pub branches: usize,
-    /// Run seeds of Table II (paired: every policy sees the same seeds).
+    /// Run seeds of Table II (paired: every policy sees the same seeds). Not part of the
+    /// study's identity: a folder holds the runs of every seed asked for so far.
     pub seeds: Vec<u64>,
     /// MC-dropout passes (Table IV).
     pub mc_passes: usize,
@@ -291,7 +292,16 @@ pub fn run_study(cfg: &StudyConfig, out: &Path, progress: &mut dyn StudyProgress
     let cfg_path = out.join("study.json");
     if cfg_path.exists() {
         let saved: StudyConfig = store::read_json(&cfg_path)?;
-        if &saved != cfg {
+        // The seeds are not part of a study's identity: runs of other seeds (e.g. one process
+        // per seed) add to the same folder, and `results.json` reports the seeds asked for.
+        let same = StudyConfig {
+            seeds: vec![],
+            ..saved.clone()
+        } == StudyConfig {
+            seeds: vec![],
+            ..cfg.clone()
+        };
+        if !same {
             return Err(StudyError::Invalid(format!(
                 "{} holds a study with another configuration (preset {:?}); use another --out",
                 out.display(),
