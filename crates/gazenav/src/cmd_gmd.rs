@@ -32,6 +32,10 @@ pub struct StudyArgs {
     /// Policy epochs (default: the preset's).
     #[arg(long)]
     pub epochs: Option<usize>,
+    /// Skip the figure runs (Fig. 5's dp grid, Fig. 6's fractions, Table IV's matched uniform
+    /// dropout), e.g. in a second process that trains other seeds.
+    #[arg(long)]
+    pub no_figures: bool,
     /// Print `results.json` instead of the tables.
     #[arg(long)]
     pub json: bool,
@@ -76,6 +80,11 @@ fn study(a: StudyArgs) -> anyhow::Result<()> {
     }
     if let Some(e) = a.epochs {
         cfg.epochs = e;
+    }
+    if a.no_figures {
+        cfg.dp_grid.clear();
+        cfg.fractions.clear();
+        cfg.matched_uniform = false;
     }
     let s = run_study(&cfg, &a.out, &mut Stages(Bar::default()))?;
     if a.json {

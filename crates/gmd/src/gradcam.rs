@@ -21,10 +21,14 @@ pub fn grad_cam(a: Tensor<4>, head: impl Fn(Tensor<4>) -> Tensor<2>) -> Tensor<3
     let s = head(a.clone());
     let score = (s.clone() * s.sign()).sum();
     let grads = score.backward();
-    let g = a.grad(&grads).expect("the activation takes part in the score");
+    let g = a
+        .grad(&grads)
+        .expect("the activation takes part in the score");
     let inner_a = a.inner();
     let alpha = g.reshape([b, c, h * w]).mean_dim(2).reshape([b, c, 1, 1]);
-    let cam = (inner_a * alpha.expand([b, c, h, w])).sum_dim(1).reshape([b, h, w]);
+    let cam = (inner_a * alpha.expand([b, c, h, w]))
+        .sum_dim(1)
+        .reshape([b, h, w]);
     burn::tensor::activation::relu(cam)
 }
 
@@ -51,7 +55,14 @@ pub fn policy_cams(
 
 /// Share of a CAM's mass (`h × w`) that falls on `mask` (a crop-resolution mask, `mh × mw`,
 /// sampled at each CAM cell's centre). None for an all-zero CAM.
-pub fn mass_on(cam: &[f32], h: usize, w: usize, mask: &[bool], mh: usize, mw: usize) -> Option<f64> {
+pub fn mass_on(
+    cam: &[f32],
+    h: usize,
+    w: usize,
+    mask: &[bool],
+    mh: usize,
+    mw: usize,
+) -> Option<f64> {
     let total: f64 = cam.iter().map(|&v| v as f64).sum();
     if total <= 0.0 {
         return None;

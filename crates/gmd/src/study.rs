@@ -26,7 +26,7 @@ use crate::policy::{mae_deg, predict, BranchedPilot, PilotTask};
 use crate::set::{Split, TupleSet, CROP_H, CROP_W};
 use crate::store;
 use crate::uncertainty::{mc_dropout, McDropout};
-use crate::variant::{GazeSource, ModelKind, Variant};
+use crate::variant::{GazeSource, ModelKind, Variant, PAPER_DP_UNIFORM};
 
 /// Errors of the study.
 pub type Result<T> = std::result::Result<T, StudyError>;
@@ -49,6 +49,33 @@ pub enum StudyError {
     /// A configuration that cannot run.
     #[error("{0}")]
     Invalid(String),
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// The run seed of the figure runs (dp grid, data efficiency, matched uniform dropout).
+pub const FIGURE_SEED: u64 = 0;
+
+/// Uniform dropout whose mean drop probability equals gaze dropout's at dp 0.7 (the paper's
+/// Table IV "unified the average drop probability": 0.66 there): 0.7 · (1 − mean Ĝ), Ĝ the
+/// min–max-normalised training maps.
+pub fn matched_uniform_dp(set: &TupleSet, train: &[usize]) -> f64 {
+    let mut sum = 0.0;
+    let mut n = 0usize;
+    for &i in train {
+        let m = set.real_map(i);
+        let (lo, hi) = m
+            .iter()
+            .fold((255u8, 0u8), |(a, b), &v| (a.min(v), b.max(v)));
+        if hi > lo {
+            let span = (hi - lo) as f64;
+            sum += m.iter().map(|&v| (v - lo) as f64 / span).sum::<f64>() / m.len() as f64;
+            n += 1;
+        }
+    }
+    0.7 * (1.0 - sum / n.max(1) as f64)
 }
 
 /// Everything that fixes a study's numbers.
@@ -93,6 +120,17 @@ pub struct StudyConfig {
     pub eval_tuples: usize,
     /// Threads for tuple building.
     pub threads: usize,
+    /// Fig. 5's dp grid (uniform and estimated-gaze dropout; not part of the identity).
+    #[serde(default)]
+    pub dp_grid: Vec<f64>,
+    /// Fig. 6's training fractions (uniform and real-gaze dropout, at a fixed number of
+    /// optimiser steps; not part of the identity).
+    #[serde(default)]
+    pub fractions: Vec<f64>,
+    /// Train Table IV's uniform dropout at the matched mean drop probability (not part of the
+    /// identity).
+    #[serde(default)]
+    pub matched_uniform: bool,
 }
 
 impl StudyConfig {
@@ -119,6 +157,9 @@ impl StudyConfig {
             mc_passes: 50,
             eval_tuples: 300,
             threads: 2,
+            dp_grid: vec![0.1, 0.4, 0.7],
+            fractions: vec![0.25],
+            matched_uniform: true,
         }
     }
 
@@ -137,6 +178,8 @@ impl StudyConfig {
             seeds: vec![0],
             mc_passes: 5,
             eval_tuples: 20,
+            dp_grid: vec![0.3],
+            fractions: vec![0.5],
             ..Self::study()
         }
     }
@@ -199,6 +242,27 @@ pub struct RunResult {
     pub mc: BTreeMap<String, McDropout>,
     /// Training wall time, s.
     pub train_s: f64,
+    /// Share of the training tuples used (Fig. 6), 1 otherwise.
+    #[serde(default = "one")]
+    pub train_fraction: f64,
+    /// Epochs trained.
+    #[serde(default)]
+    pub epochs: usize,
+    /// Mean share of the Grad-CAM mass (conv2) on pedestrians, by split (Fig. 7's numeric
+    /// companion), with the share of crop area they cover for reference.
+    #[serde(default)]
+    pub cam: BTreeMap<String, CamShare>,
+}
+
+/// Where a policy's Grad-CAM mass lies, over a split's evaluation tuples.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CamShare {
+    /// Tuples with a non-zero CAM and at least one pedestrian.
+    pub n: usize,
+    /// Mean share of CAM mass on pedestrian pixels.
+    pub on_pedestrians: f64,
+    /// Mean share of the crop that pedestrians cover (what a uniform CAM would score).
+    pub pedestrian_area: f64,
 }
 
 /// Table I's figures for one split: KL and CC of the estimated maps and of the centre blob
@@ -294,13 +358,14 @@ pub fn run_study(cfg: &StudyConfig, out: &Path, progress: &mut dyn StudyProgress
         let saved: StudyConfig = store::read_json(&cfg_path)?;
         // The seeds are not part of a study's identity: runs of other seeds (e.g. one process
         // per seed) add to the same folder, and `results.json` reports the seeds asked for.
-        let same = StudyConfig {
+        let identity = |c: &StudyConfig| StudyConfig {
             seeds: vec![],
-            ..saved.clone()
-        } == StudyConfig {
-            seeds: vec![],
-            ..cfg.clone()
+            dp_grid: vec![],
+            fractions: vec![],
+            matched_uniform: false,
+            ..c.clone()
         };
+        let same = identity(&saved) == identity(cfg);
         if !same {
             return Err(StudyError::Invalid(format!(
                 "{} holds a study with another configuration (preset {:?}); use another --out",
@@ -398,97 +463,52 @@ pub fn run_study(cfg: &StudyConfig, out: &Path, progress: &mut dyn StudyProgress
     let table1: Vec<MapScores> = store::read_json(&table1_path)?;
     // 4. Policies.
     let norm = set.channel_stats(&train);
-    let val = set.indices(Split::Validation);
+    let ctx = Ctx {
+        cfg,
+        set: &set,
+        val: set.indices(Split::Validation),
+        norm,
+        deg,
+        dirs: &dirs,
+        out,
+    };
     let mut runs = vec![];
     for &seed in &cfg.seeds {
         for v in table2_variants(sigma_c) {
-            let dir = out
-                .join("runs")
-                .join(v.label())
-                .join(format!("seed-{seed}"));
-            let rp = dir.join("result.json");
-            if rp.exists() {
-                runs.push(store::read_json(&rp)?);
-                continue;
-            }
-            progress.stage(&format!("{} seed {seed}", v.label()));
-            let t0 = Instant::now();
-            let task = PilotTask {
-                set: &set,
-                train: train.clone(),
-                val: val.clone(),
-                variant: v,
-                norm,
-                batch_size: cfg.batch,
-                branches: cfg.branches,
-                deg_per_unit: deg,
-            };
-            let fc = FitConfig {
-                schedule: Schedule::Constant,
-                weight_decay: 0.0,
-                clip: f64::INFINITY,
-                seed,
-                checkpoints: Checkpoints::default(),
-                ..FitConfig::new(cfg.epochs, cfg.lr)
-            };
-            let dev = Device::flex().autodiff();
-            init_seed(&dev, seed, 0);
-            let m = BranchedPilot::init(&v, cfg.branches, &dev);
-            let (m, _) = fit(
-                &task,
-                m,
-                &fc,
-                0,
-                &v.label(),
-                &dir.join("ckpt"),
-                true,
-                &dev,
-                progress,
-            )?;
-            let m = m.valid();
-            let inner = Device::flex();
-            let mut mae = BTreeMap::new();
-            let mut mc = BTreeMap::new();
-            for s in [Split::Validation, Split::Seen, Split::Unseen] {
-                let idx = set.indices(s);
-                if idx.is_empty() {
-                    continue;
-                }
-                let p = predict(
-                    &m,
-                    &v,
-                    &set,
-                    &idx,
-                    &norm,
-                    gazenav_models::DropoutPass::Expectation,
-                    256,
-                    &inner,
-                );
-                mae.insert(s.name().to_string(), mae_deg(&set, &idx, &p, deg));
-                if v.kind != ModelKind::NoGaze
-                    && v.kind != ModelKind::GazeInput
-                    && s != Split::Validation
-                {
-                    inner.seed(seed ^ 0x5EED);
-                    let e = spaced(&idx, cfg.eval_tuples);
-                    mc.insert(
-                        s.name().to_string(),
-                        mc_dropout(&m, &v, &set, &e, &norm, cfg.mc_passes, deg, &inner),
-                    );
-                }
-            }
-            let r = RunResult {
-                variant: v,
-                seed,
-                mae_deg: mae,
-                mc,
-                train_s: t0.elapsed().as_secs_f64(),
-            };
-            store::write_json(&rp, &r)?;
-            // Read back: serde_json's float parsing is not an exact round trip, and a resumed
-            // study reads every result from its file.
-            runs.push(store::read_json(&rp)?);
+            runs.push(ctx.policy(v, seed, &train, 1.0, "", progress)?);
         }
+    }
+    // 5. Figures 5 and 6 and Table IV's matched uniform dropout (seed FIGURE_SEED).
+    let mut figures = vec![];
+    let base = |k, g| Variant::paper(k, g, sigma_c);
+    for &dp in &cfg.dp_grid {
+        for mut v in [
+            base(ModelKind::UniformDropout, GazeSource::None),
+            base(ModelKind::GazeDropout, GazeSource::Estimated),
+        ] {
+            // The paper's own dp is Table II's run of the figure seed.
+            if (v.dp - dp).abs() > 1e-9 {
+                v.dp = dp;
+                figures.push((v, 1.0, format!("-dp{dp}")));
+            }
+        }
+    }
+    for &f in &cfg.fractions {
+        for v in [
+            base(ModelKind::UniformDropout, GazeSource::None),
+            base(ModelKind::GazeDropout, GazeSource::Real),
+        ] {
+            figures.push((v, f, format!("-frac{f}")));
+        }
+    }
+    if cfg.matched_uniform {
+        let mut v = base(ModelKind::UniformDropout, GazeSource::None);
+        v.dp = matched_uniform_dp(&set, &train);
+        figures.push((v, 1.0, "-matched".to_string()));
+    }
+    let mut extra = vec![];
+    for (v, f, tag) in figures {
+        extra.push(ctx.policy(v, FIGURE_SEED, &train, f, &tag, progress)?);
     }
     let references = references(&set, &train, deg);
     let study = Study {
@@ -498,11 +518,190 @@ pub fn run_study(cfg: &StudyConfig, out: &Path, progress: &mut dyn StudyProgress
         tuples: split_counts(&set),
         table1,
         runs,
+        figures: extra,
         references,
         wall_s: t_start.elapsed().as_secs_f64(),
     };
     store::write_json(&out.join("results.json"), &study.results_json())?;
     Ok(study)
+}
+
+/// Grad-CAM mass on pedestrians over tuples `idx` (masks from each recording's instances).
+#[allow(clippy::too_many_arguments)]
+fn cam_share(
+    model: &BranchedPilot,
+    v: &Variant,
+    set: &TupleSet,
+    idx: &[usize],
+    norm: &crate::set::Normalisation,
+    dirs: &[PathBuf],
+    _stride: usize,
+    dev: &Device,
+) -> Result<CamShare> {
+    let cams = crate::gradcam::policy_cams(model, v, set, idx, norm, dev);
+    let r0 = gazenav_gaze::gtmap::GtMapConfig::default().r0 as usize;
+    let mut by_rec: BTreeMap<u32, BTreeMap<u32, Vec<bool>>> = BTreeMap::new();
+    for &i in idx {
+        by_rec
+            .entry(set.meta[i].recording)
+            .or_default()
+            .insert(set.meta[i].frame, vec![]);
+    }
+    for (rec, frames) in by_rec.iter_mut() {
+        let r = Recording::open(&dirs[*rec as usize])?;
+        r.for_each_instances(|f| {
+            if let Some(m) = frames.get_mut(&f.frame) {
+                let mut crop = vec![false; CROP_H * CROP_W];
+                for inst in &f.instances {
+                    let Ok(rle) = gazenav_data::Rle::from_json(&inst.mask) else {
+                        continue;
+                    };
+                    if rle.width as usize != CROP_W {
+                        continue;
+                    }
+                    for (k, on) in rle.decode().into_iter().enumerate() {
+                        let (y, x) = (k / CROP_W, k % CROP_W);
+                        if on && (r0..r0 + CROP_H).contains(&y) {
+                            crop[(y - r0) * CROP_W + x] = true;
+                        }
+                    }
+                }
+                *m = crop;
+            }
+        })?;
+    }
+    let (mut n, mut on, mut area) = (0usize, 0.0, 0.0);
+    for (k, &i) in idx.iter().enumerate() {
+        let mask = &by_rec[&set.meta[i].recording][&set.meta[i].frame];
+        if mask.is_empty() || !mask.iter().any(|&b| b) {
+            continue;
+        }
+        if let Some(share) = crate::gradcam::mass_on(&cams[k], 14, 47, mask, CROP_H, CROP_W) {
+            n += 1;
+            on += share;
+            area += mask.iter().filter(|&&b| b).count() as f64 / mask.len() as f64;
+        }
+    }
+    let d = n.max(1) as f64;
+    Ok(CamShare {
+        n,
+        on_pedestrians: on / d,
+        pedestrian_area: area / d,
+    })
+}
+
+/// What training a policy needs besides its variant.
+struct Ctx<'a> {
+    cfg: &'a StudyConfig,
+    set: &'a TupleSet,
+    val: Vec<usize>,
+    norm: crate::set::Normalisation,
+    deg: f64,
+    dirs: &'a [PathBuf],
+    out: &'a Path,
+}
+
+impl Ctx<'_> {
+    /// Trains (or reads back) one policy: `fraction` of the training tuples (evenly spaced) for
+    /// `epochs / fraction` epochs (a fixed number of optimiser steps), then MAE by split, MC
+    /// dropout and Grad-CAM. The run folder is `runs/LABEL{tag}/seed-S`.
+    fn policy(
+        &self,
+        v: Variant,
+        seed: u64,
+        train: &[usize],
+        fraction: f64,
+        tag: &str,
+        progress: &mut dyn StudyProgress,
+    ) -> Result<RunResult> {
+        let (cfg, set, norm, deg) = (self.cfg, self.set, self.norm, self.deg);
+        let label = format!("{}{tag}", v.label());
+        let dir = self
+            .out
+            .join("runs")
+            .join(&label)
+            .join(format!("seed-{seed}"));
+        let rp = dir.join("result.json");
+        if rp.exists() {
+            return Ok(store::read_json(&rp)?);
+        }
+        progress.stage(&format!("{label} seed {seed}"));
+        let t0 = Instant::now();
+        let n = ((train.len() as f64 * fraction).round() as usize).clamp(1, train.len());
+        let epochs = ((cfg.epochs as f64 / fraction).round() as usize).max(1);
+        let task = PilotTask {
+            set,
+            train: spaced(train, n),
+            val: self.val.clone(),
+            variant: v,
+            norm,
+            batch_size: cfg.batch,
+            branches: cfg.branches,
+            deg_per_unit: deg,
+        };
+        let fc = FitConfig {
+            schedule: Schedule::Constant,
+            weight_decay: 0.0,
+            clip: f64::INFINITY,
+            seed,
+            checkpoints: Checkpoints::default(),
+            ..FitConfig::new(epochs, cfg.lr)
+        };
+        let dev = Device::flex().autodiff();
+        init_seed(&dev, seed, 0);
+        let m = BranchedPilot::init(&v, cfg.branches, &dev);
+        let (m, _) = fit(
+            &task,
+            m,
+            &fc,
+            0,
+            &label,
+            &dir.join("ckpt"),
+            true,
+            &dev,
+            progress,
+        )?;
+        let mut cam = BTreeMap::new();
+        for s in [Split::Seen, Split::Unseen] {
+            let idx = spaced(&set.indices(s), cfg.eval_tuples);
+            let share = cam_share(&m, &v, set, &idx, &norm, self.dirs, cfg.stride, &dev)?;
+            cam.insert(s.name().to_string(), share);
+        }
+        let m = m.valid();
+        let inner = Device::flex();
+        let mut mae = BTreeMap::new();
+        let mut mc = BTreeMap::new();
+        for s in [Split::Validation, Split::Seen, Split::Unseen] {
+            let idx = set.indices(s);
+            if idx.is_empty() {
+                continue;
+            }
+            let pass = gazenav_models::DropoutPass::Expectation;
+            let p = predict(&m, &v, set, &idx, &norm, pass, 256, &inner);
+            mae.insert(s.name().to_string(), mae_deg(set, &idx, &p, deg));
+            let has_dropout = !matches!(v.kind, ModelKind::NoGaze | ModelKind::GazeInput);
+            if has_dropout && s != Split::Validation {
+                inner.seed(seed ^ 0x5EED);
+                let e = spaced(&idx, cfg.eval_tuples);
+                let r = mc_dropout(&m, &v, set, &e, &norm, cfg.mc_passes, deg, &inner);
+                mc.insert(s.name().to_string(), r);
+            }
+        }
+        let r = RunResult {
+            variant: v,
+            seed,
+            mae_deg: mae,
+            mc,
+            train_s: t0.elapsed().as_secs_f64(),
+            train_fraction: fraction,
+            epochs,
+            cam,
+        };
+        store::write_json(&rp, &r)?;
+        // Read back: serde_json's float parsing is not an exact round trip, and a resumed
+        // study reads every result from its file.
+        Ok(store::read_json(&rp)?)
+    }
 }
 
 fn theta_max_deg(dir: &Path) -> Result<f64> {
@@ -605,8 +804,11 @@ pub struct Study {
     pub tuples: BTreeMap<String, usize>,
     /// Table I.
     pub table1: Vec<MapScores>,
-    /// Every trained policy.
+    /// Every trained policy of Table II.
     pub runs: Vec<RunResult>,
+    /// The figure runs (dp grid, training fractions, matched uniform dropout), seed
+    /// [`FIGURE_SEED`].
+    pub figures: Vec<RunResult>,
     /// Zero-steering and training-mean MAE.
     pub references: BTreeMap<String, BTreeMap<String, f64>>,
     /// Wall time of this invocation, s.
@@ -689,8 +891,65 @@ impl Study {
                 );
             }
         }
+        let mut cams = vec![];
+        for v in table2_variants(self.centre_sigma_px) {
+            for s in ["seen", "unseen"] {
+                let per: Vec<&CamShare> = self
+                    .runs
+                    .iter()
+                    .filter(|r| r.variant.label() == v.label())
+                    .filter_map(|r| r.cam.get(s))
+                    .collect();
+                if per.is_empty() {
+                    continue;
+                }
+                let on: Vec<f64> = per.iter().map(|c| c.on_pedestrians).collect();
+                let area: Vec<f64> = per.iter().map(|c| c.pedestrian_area).collect();
+                cams.push(json!({"model": v.kind.name(), "gaze": v.gaze.name(), "split": s,
+                                 "cam_on_pedestrians": mean_sd(&on), "pedestrian_area": mean_sd(&area).0,
+                                 "tuples": per[0].n, "seeds": per.len()}));
+            }
+        }
+        // Figure runs: Fig. 5 (dp grid), Fig. 6 (fractions), Table IV's matched uniform.
+        let (mut fig5, mut fig6) = (vec![], vec![]);
+        let grid_base = self.runs.iter().filter(|r| {
+            r.seed == FIGURE_SEED
+                && !self.config.dp_grid.is_empty()
+                && matches!(
+                    (r.variant.kind, r.variant.gaze),
+                    (ModelKind::UniformDropout, _)
+                        | (ModelKind::GazeDropout, GazeSource::Estimated)
+                )
+        });
+        for r in grid_base.chain(&self.figures) {
+            let v = &r.variant;
+            let row = json!({"model": v.kind.name(), "gaze": v.gaze.name(), "dp": v.dp,
+                             "fraction": r.train_fraction, "epochs": r.epochs, "seed": r.seed,
+                             "mae_deg": r.mae_deg});
+            if r.train_fraction < 1.0 {
+                fig6.push(row);
+            } else if v.kind == ModelKind::UniformDropout
+                && (v.dp - PAPER_DP_UNIFORM).abs() > 1e-9
+                && !self.config.dp_grid.iter().any(|d| (d - v.dp).abs() < 1e-9)
+            {
+                for (s, m) in &r.mc {
+                    t4.push(
+                        json!({"model": v.kind.name(), "gaze": v.gaze.name(), "dp": v.dp,
+                                   "split": s, "uncertainty": m.variance_deg2,
+                                   "uncertainty_unit": "deg^2", "passes": m.passes,
+                                   "kp_vs_mc_mae_gap_deg": (m.mae_mc_deg - m.mae_kp_deg).abs(),
+                                   "seeds": 1, "matched_mean_drop": true}),
+                    );
+                }
+            } else {
+                fig5.push(row);
+            }
+        }
         json!({
             "protocol": "gazenav simulator, environments study (docs/gmd.md)",
+            "gradcam": cams,
+            "fig5": fig5,
+            "fig6": fig6,
             "config": self.config,
             "deg_per_unit": self.deg_per_unit,
             "centre_sigma_px": self.centre_sigma_px,

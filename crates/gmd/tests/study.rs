@@ -32,7 +32,7 @@ fn the_tiny_study_fills_every_table_and_resumes_to_the_same_results() {
         s.tuples
     );
     let j = s.results_json();
-    for t in ["table1", "table2", "table4"] {
+    for t in ["table1", "table2", "table4", "gradcam", "fig5", "fig6"] {
         assert!(!j[t].as_array().unwrap().is_empty(), "{t} empty");
     }
     let row = &j["table2"][0];

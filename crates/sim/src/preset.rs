@@ -131,8 +131,12 @@ fn already_simulated(out: &Path, p: &PlannedRecording) -> Option<PathBuf> {
     let dir = out.join(&p.id);
     let meta: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.join("meta.json")).ok()?).ok()?;
+    // Compared as parsed values: serde_json's float parsing is not an exact round trip, so the
+    // stored text, parsed and written again, can differ in the last digit from a fresh
+    // serialisation; the fresh text parsed the same way gives the same value as the stored one.
     let fresh = serde_json::to_string(&crate::record::source_json(&p.config)).ok()?;
-    (serde_json::to_string(&meta["source"]).ok()? == fresh).then_some(dir)
+    let fresh: serde_json::Value = serde_json::from_str(&fresh).ok()?;
+    (meta["source"] == fresh).then_some(dir)
 }
 
 /// The named default preset: 3 minutes per scenario in 36 s recordings (5 per scenario, 15 in
