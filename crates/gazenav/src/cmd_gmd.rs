@@ -12,6 +12,27 @@ pub enum GmdCommand {
     /// Simulate the environments dataset, train the gaze network and every Table II policy over
     /// the seeds, and write Tables I, II and IV (`OUT/results.json`); resumable.
     Study(StudyArgs),
+    /// Fig. 7's panels from a finished study: unseen crops with their gaze map and each run's
+    /// Grad-CAM on conv2 (`OUT/gradcam.png`).
+    Gradcam(GradcamArgs),
+}
+
+/// Arguments of `gazenav gmd gradcam`.
+#[derive(Debug, Clone, Args)]
+pub struct GradcamArgs {
+    /// The study folder.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Runs to show (labels under `OUT/runs`, seed 0).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "no_gaze,gaze_dropout-estimated,centre_dropout"
+    )]
+    pub runs: Vec<String>,
+    /// Tuples (rows).
+    #[arg(long, default_value_t = 4)]
+    pub n: usize,
 }
 
 /// Arguments of `gazenav gmd study`.
@@ -45,6 +66,12 @@ pub struct StudyArgs {
 pub fn run(c: GmdCommand) -> anyhow::Result<()> {
     match c {
         GmdCommand::Study(a) => study(a),
+        GmdCommand::Gradcam(a) => {
+            let cfg: StudyConfig = gazenav_gmd::store::read_json(&a.out.join("study.json"))?;
+            let p = gazenav_gmd::study::gradcam_figure(&cfg, &a.out, &a.runs, a.n)?;
+            println!("{}", p.display());
+            Ok(())
+        }
     }
 }
 

@@ -962,3 +962,87 @@ impl Study {
         })
     }
 }
+
+/// Fig. 7's panels: for `n` unseen tuples (evenly spaced among those with pedestrians), the
+/// crop with its recorded gaze map (green), then each run's Grad-CAM (red), one row per tuple.
+/// `labels` name runs of seed [`FIGURE_SEED`] (e.g. `no_gaze`, `gaze_dropout-estimated`).
+/// Writes `OUT/gradcam.png` and returns its path.
+pub fn gradcam_figure(
+    cfg: &StudyConfig,
+    out: &Path,
+    labels: &[String],
+    n: usize,
+) -> Result<PathBuf> {
+    let tuples = out.join("tuples");
+    let mut set = store::read_set(&tuples)?.ok_or_else(|| {
+        StudyError::Invalid(format!("{}: no tuples; run the study first", out.display()))
+    })?;
+    set.est_maps = Some(store::read_est_maps(
+        &tuples.join("est_maps.bin"),
+        set.len(),
+    )?);
+    let train = set.indices(Split::Train);
+    let norm = set.channel_stats(&train);
+    let unseen: Vec<usize> = set
+        .indices(Split::Unseen)
+        .into_iter()
+        .filter(|&i| set.meta[i].gaze_xy.is_some())
+        .collect();
+    let idx = spaced(&unseen, n);
+    let dev = Device::flex().autodiff();
+    let mut columns = vec![];
+    for label in labels {
+        let dir = out
+            .join("runs")
+            .join(label)
+            .join(format!("seed-{FIGURE_SEED}"));
+        let r: RunResult = store::read_json(&dir.join("result.json"))?;
+        let (ck, _) = gazenav_engine::checkpoint::latest_checkpoint(&dir.join("ckpt"), 0)?
+            .ok_or_else(|| StudyError::Invalid(format!("{}: no checkpoint", dir.display())))?;
+        let m = BranchedPilot::init(&r.variant, cfg.branches, &dev);
+        let m = gazenav_engine::load_model(m, &ck.join("model.bpk"))?;
+        columns.push(crate::gradcam::policy_cams(
+            &m, &r.variant, &set, &idx, &norm, &dev,
+        ));
+    }
+    let (cw, ch) = (CROP_W as u32, CROP_H as u32);
+    let mut img = image::RgbImage::new(cw * (1 + labels.len() as u32), ch * idx.len() as u32);
+    for (row, &i) in idx.iter().enumerate() {
+        let crop = set.image(i);
+        let gaze: Vec<f32> = set.real_map(i).iter().map(|&v| v as f32 / 255.0).collect();
+        let mut cells = vec![(gaze, [0u8, 255, 0])];
+        for col in &columns {
+            cells.push((upsample_cam(&col[row], 14, 47), [255, 0, 0]));
+        }
+        for (c, (heat, tint)) in cells.iter().enumerate() {
+            for y in 0..ch {
+                for x in 0..cw {
+                    let p = (y * cw + x) as usize;
+                    let a = 0.6 * heat[p].clamp(0.0, 1.0);
+                    let px = [0, 1, 2].map(|k| {
+                        ((1.0 - a) * crop[3 * p + k] as f32 + a * tint[k] as f32).round() as u8
+                    });
+                    img.put_pixel(c as u32 * cw + x, row as u32 * ch + y, image::Rgb(px));
+                }
+            }
+        }
+    }
+    let path = out.join("gradcam.png");
+    let mut bytes = std::io::Cursor::new(vec![]);
+    img.write_to(&mut bytes, image::ImageFormat::Png)
+        .map_err(|e| gazenav_data::DataError::file(&path, e.to_string()))?;
+    gazenav_data::write_atomic(&path, bytes.get_ref())?;
+    Ok(path)
+}
+
+/// A CAM `h × w` upsampled to the crop (nearest cell) and scaled to a maximum of 1.
+fn upsample_cam(cam: &[f32], h: usize, w: usize) -> Vec<f32> {
+    let max = cam.iter().cloned().fold(0f32, f32::max);
+    let s = if max > 0.0 { 1.0 / max } else { 0.0 };
+    (0..CROP_H * CROP_W)
+        .map(|p| {
+            let (y, x) = (p / CROP_W, p % CROP_W);
+            cam[(y * h / CROP_H) * w + x * w / CROP_W] * s
+        })
+        .collect()
+}

@@ -54,6 +54,11 @@ fn the_tiny_study_fills_every_table_and_resumes_to_the_same_results() {
     assert!(!log2.0.iter().any(|l| l.contains("epoch")), "{:?}", log2.0);
     let again = std::fs::read_to_string(d.path().join("results.json")).unwrap();
     assert!(again == first, "results.json changed on resume");
+    // Fig. 7's panels: a row per tuple, the crop and one column per run.
+    let labels = ["no_gaze".to_string(), "gaze_dropout-estimated".to_string()];
+    let png = gazenav_gmd::study::gradcam_figure(&cfg, d.path(), &labels, 3).unwrap();
+    let img = image::open(&png).unwrap();
+    assert_eq!((img.width(), img.height()), (3 * 200, 3 * 66));
     // Another configuration in the same folder is refused.
     let other = StudyConfig { epochs: 2, ..cfg };
     let e = run_study(&other, d.path(), &mut Log(vec![]))
