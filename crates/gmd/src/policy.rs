@@ -52,6 +52,7 @@ pub fn by_branch(set: &TupleSet, idx: &[usize], branches: usize) -> Vec<Vec<usiz
 /// Steering predictions for tuples `idx`, in order, with the given dropout pass (test time:
 /// [`DropoutPass::Expectation`]; MC dropout: [`DropoutPass::Sample`]). Runs in chunks of
 /// `chunk` tuples.
+#[allow(clippy::too_many_arguments)]
 pub fn predict(
     model: &BranchedPilot,
     variant: &Variant,

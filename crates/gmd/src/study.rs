@@ -826,9 +826,12 @@ fn mean_sd(v: &[f64]) -> (f64, f64) {
     (m, sd)
 }
 
+/// One Table II row: the policy, the split, and (seed, MAE in degrees) in seed order.
+pub type Table2Row = (Variant, String, Vec<(u64, f64)>);
+
 impl Study {
-    /// Table II rows: (variant, split, per-seed MAE in seed order).
-    pub fn table2(&self) -> Vec<(Variant, String, Vec<(u64, f64)>)> {
+    /// Table II rows.
+    pub fn table2(&self) -> Vec<Table2Row> {
         let mut rows = vec![];
         for v in table2_variants(self.centre_sigma_px) {
             for s in ["seen", "unseen"] {

@@ -76,7 +76,9 @@ fn cfg(epochs: usize) -> FitConfig {
 
 #[test]
 fn a_policy_learns_and_resumes_exactly() {
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = SERIAL
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
     let set = square_set(80);
     let v = Variant::paper(ModelKind::GazeDropout, GazeSource::Real, 20.0);
     let t = task(&set, v, 2);
@@ -112,7 +114,9 @@ fn a_policy_learns_and_resumes_exactly() {
 
 #[test]
 fn mc_dropout_has_variance_only_with_dropout() {
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = SERIAL
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
     let set = square_set(24);
     let idx: Vec<usize> = (0..24).collect();
     let norm = set.channel_stats(&idx);
@@ -164,7 +168,9 @@ fn the_gaze_network_trains_two_optimisers_and_resumes_exactly() {
     use crate::gaze_net::{estimate_maps, GazeNet, GazeNetTask};
     use burn::module::Module;
     use gazenav_models::pix2pix::Pix2PixConfig;
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = SERIAL
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
     let set = square_set(8);
     let pc = Pix2PixConfig::tiny();
     let t = GazeNetTask {
@@ -195,11 +201,7 @@ fn the_gaze_network_trains_two_optimisers_and_resumes_exactly() {
         &mut Quiet,
     )
     .unwrap();
-    let terms: Vec<&str> = st.history[0]
-        .terms
-        .iter()
-        .map(|(k, _)| k.as_str())
-        .collect();
+    let terms: Vec<&str> = st.history[0].terms.keys().map(String::as_str).collect();
     assert_eq!(terms, ["d", "g_gan", "g_l1"]);
     assert!(st.history.iter().all(|e| e.loss.is_finite()));
     // Stopped after one epoch and resumed: the same weights.

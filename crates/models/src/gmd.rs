@@ -17,6 +17,8 @@ use burn::tensor::{Distribution, Tensor};
 pub const FLAT_MAP_EPS: f64 = 1e-6;
 
 /// What modulates a layer's dropout.
+// One value per forward pass, never stored in bulk: boxing the map would only add an allocation.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum Keep {
     /// No dropout: every activation kept.
