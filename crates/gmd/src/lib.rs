@@ -9,6 +9,7 @@
 //! - [`variant`]: the Table II policies and their inputs and keep probabilities;
 //! - [`gaze_net`]: the Pix2Pix gaze network's training task and its estimated maps;
 //! - [`gradcam`]: Grad-CAM on conv2 (Fig. 7) and the CAM mass on pedestrians;
+//! - [`live`]: a trained policy deployed on rendered frames, with live gaze estimation;
 //! - [`policy`]: the branched PilotNet, its training task for the engine, MAE;
 //! - [`build`]: tuples from simulated environment recordings (crops, centred GT maps, labels);
 //! - [`study`], [`store`]: the resumable study (Tables I, II, IV) and its files;
@@ -19,6 +20,7 @@
 pub mod build;
 pub mod gaze_net;
 pub mod gradcam;
+pub mod live;
 pub mod policy;
 pub mod set;
 pub mod store;

@@ -463,6 +463,8 @@ pub fn run_study(cfg: &StudyConfig, out: &Path, progress: &mut dyn StudyProgress
     let table1: Vec<MapScores> = store::read_json(&table1_path)?;
     // 4. Policies.
     let norm = set.channel_stats(&train);
+    // What a deployed policy needs besides its weights (`crate::live`).
+    store::write_json(&out.join("norm.json"), &norm)?;
     let ctx = Ctx {
         cfg,
         set: &set,

@@ -59,6 +59,31 @@ fn the_tiny_study_fills_every_table_and_resumes_to_the_same_results() {
     let png = gazenav_gmd::study::gradcam_figure(&cfg, d.path(), &labels, 3).unwrap();
     let img = image::open(&png).unwrap();
     assert_eq!((img.width(), img.height()), (3 * 200, 3 * 66));
+    // A deployed policy steers a rendered frame with its live-estimated gaze; one trained on
+    // recorded gaze refuses to deploy.
+    let rec = std::fs::read_dir(d.path().join("data"))
+        .unwrap()
+        .flatten()
+        .find(|e| e.path().is_dir())
+        .unwrap();
+    let frame = gazenav_data::Recording::open(rec.path())
+        .unwrap()
+        .frame_image(3)
+        .unwrap();
+    for label in ["gaze_dropout-estimated", "no_gaze", "centre_dropout"] {
+        let live = gazenav_gmd::live::LiveSteering::load(d.path(), label, 0).unwrap();
+        let s = live.steer(&frame, 1).unwrap();
+        assert!((-1.0..=1.0).contains(&s), "{label}: {s}");
+        assert_eq!(
+            s,
+            live.steer(&frame, 1).unwrap(),
+            "{label} is deterministic"
+        );
+    }
+    let e = gazenav_gmd::live::LiveSteering::load(d.path(), "gaze_dropout-real", 0)
+        .err()
+        .unwrap();
+    assert!(e.to_string().contains("recorded gaze"), "{e}");
     // Another configuration in the same folder is refused.
     let other = StudyConfig { epochs: 2, ..cfg };
     let e = run_study(&other, d.path(), &mut Log(vec![]))
