@@ -7,7 +7,8 @@
 //! anchor to published baselines. Metrics follow the established benchmarks ([`metrics`]),
 //! summarised as mean ± 95 % CI over episodes ([`summary`]). Each finished episode is written
 //! atomically to `OUT/episodes/POLICY/SCENARIO/SEED.json` (metrics and a 10 Hz log), so a killed
-//! run resumes where it stopped. See `docs/drive.md`.
+//! run resumes where it stopped. [`steering`] is the steering-only closed loop of the
+//! gaze-modulated-dropout study (Table III). See `docs/drive.md`.
 
 pub mod circle;
 pub mod circle_pp;
@@ -16,6 +17,7 @@ pub mod log;
 pub mod metrics;
 pub mod plot;
 pub mod policy;
+pub mod steering;
 pub mod street;
 pub mod summary;
 
