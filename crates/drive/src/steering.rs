@@ -153,6 +153,9 @@ pub struct SteerState {
     pub mode: u8,
     /// Passes the shadow started since the loop last took them: (time s, target id).
     pub pass_starts: Vec<(f64, u32)>,
+    /// Steer with the shadow's own label at every control step instead of the held steering
+    /// (the scripted walker itself, at its control rate: a reference for the sample-and-hold).
+    pub live: bool,
 }
 
 /// A handle on a [`PolicyController`]'s [`SteerState`].
@@ -214,7 +217,9 @@ impl Controller for PolicyController {
         st.shadow_steer = label;
         st.shadow_speed = speed;
         st.mode = mode;
-        let s = if st.steer.is_finite() {
+        let s = if st.live {
+            label
+        } else if st.steer.is_finite() {
             st.steer.clamp(-1.0, 1.0)
         } else {
             0.0
@@ -315,6 +320,10 @@ pub struct Infraction {
     pub kind: InfractionKind,
     /// The pedestrian touched.
     pub ped: Option<u32>,
+    /// Pedestrian contacts: the ego's own speed towards the pedestrian, and the pedestrian's
+    /// towards the ego, m/s (who walked into whom).
+    #[serde(default)]
+    pub approach_mps: Option<[f64; 2]>,
     /// Where the ego was, [x, y] m.
     pub pos: [f64; 2],
     /// Distance walked since the previous infraction (or the start), m.
@@ -464,10 +473,9 @@ pub struct SteeredWorld {
 }
 
 impl SteeredWorld {
-    /// The world of `cfg` with the scripted walker in shadow. The ego's social forces are off
-    /// (`social_weight = 0`): the policy must avoid people itself.
-    pub fn new(mut cfg: SimConfig) -> SteeredWorld {
-        cfg.ego.social_weight = 0.0;
+    /// The world of `cfg` with the scripted walker in shadow ([`loop_config`] turns the ego's
+    /// social and wall repulsion off, so that the policy must keep off people and walls itself).
+    pub fn new(cfg: SimConfig) -> SteeredWorld {
         let (controller, handle) = PolicyController::scripted(&cfg);
         let world = World::with_controller(cfg, Box::new(controller));
         let route = Route::of(world.cfg.scenario, world.ego.pos);
@@ -604,11 +612,18 @@ impl SteeredWorld {
                             outcome: AttemptOutcome::Infraction,
                         });
                     }
+                    let approach = ped
+                        .and_then(|id| self.world.crowd.peds.iter().find(|q| q.id == id))
+                        .map(|q| {
+                            let u = (q.pos - pos).unit();
+                            [self.world.ego.vel.dot(u), -q.vel.dot(u)]
+                        });
                     let (spot, c) = self.intervene();
                     infractions.push(Infraction {
                         t_s: t,
                         kind,
                         ped,
+                        approach_mps: approach,
                         pos: [pos.x, pos.y],
                         distance_m: since,
                         reset_to: [spot.x, spot.y],
@@ -686,7 +701,9 @@ fn mix(seed: u64) -> u64 {
 
 /// The simulator configuration of episode `seed`: the environment's scene and lighting (as in
 /// the study's recordings, at 200×150 and 15 fps), participant `seed mod 4`, its own crowd and
-/// start (a seed derived from `seed`), no crowd without [`LoopSpec::crowd`].
+/// start (a seed derived from `seed`), no crowd without [`LoopSpec::crowd`]. The ego feels no
+/// social force and no repulsion from walls and obstacles (`social_weight = 0`,
+/// `wall_weight = Some(0)`): only contact forces push it, as the policy must steer itself.
 ///
 /// # Errors
 /// If the scenario has no environment `spec.env`.
@@ -714,6 +731,8 @@ pub fn loop_config(spec: &LoopSpec, seed: u64) -> Result<SimConfig, DriveError> 
     if !spec.crowd {
         cfg.crowd.density = 0.0;
     }
+    cfg.ego.social_weight = 0.0;
+    cfg.ego.wall_weight = Some(0.0);
     Ok(cfg)
 }
 
@@ -807,10 +826,14 @@ pub struct LoopSummary {
     pub infractions: usize,
     /// Infractions by kind.
     pub infractions_by_type: BTreeMap<String, usize>,
-    /// Per episode distance / max(1, infractions): mean and 95 % CI over episodes, m.
-    pub distance_per_infraction_m: Stat,
-    /// Total distance / max(1, total infractions), m.
-    pub pooled_distance_per_infraction_m: f64,
+    /// Distance between infractions: total distance / max(1, total infractions), m.
+    pub distance_per_infraction_m: f64,
+    /// 95 % bootstrap interval of `distance_per_infraction_m` over episodes (2000 resamples of
+    /// the episodes, percentiles 2.5 and 97.5; None under two episodes), m.
+    pub distance_per_infraction_ci95: Option<[f64; 2]>,
+    /// Per episode distance / max(1, infractions): mean and Student-t 95 % CI over episodes, m
+    /// (it cannot tell 0 from 1 infraction in an episode).
+    pub episode_distance_per_infraction_m: Stat,
     /// Overtaking attempts (finished ones).
     pub attempts: usize,
     /// Successful attempts.
@@ -825,6 +848,35 @@ pub struct LoopSummary {
     pub success_rate_ci95: Option<f64>,
     /// Simulated seconds per wall second (None if no episode was timed).
     pub real_time_factor: Option<f64>,
+}
+
+/// Resamples drawn by [`bootstrap_ratio_ci`].
+pub const BOOTSTRAP_RESAMPLES: usize = 2000;
+
+/// The 95 % percentile bootstrap interval of total distance / max(1, total infractions) over
+/// `episodes` (resampled with replacement, [`BOOTSTRAP_RESAMPLES`] times, from a fixed seed);
+/// None under two episodes.
+pub fn bootstrap_ratio_ci(episodes: &[LoopEpisode]) -> Option<[f64; 2]> {
+    use rand::{Rng, SeedableRng};
+    let n = episodes.len();
+    if n < 2 {
+        return None;
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x7AB1E3);
+    let mut r: Vec<f64> = (0..BOOTSTRAP_RESAMPLES)
+        .map(|_| {
+            let (mut d, mut k) = (0.0, 0usize);
+            for _ in 0..n {
+                let e = &episodes[rng.random_range(0..n)];
+                d += e.distance_m;
+                k += e.infractions.len();
+            }
+            d / k.max(1) as f64
+        })
+        .collect();
+    r.sort_by(f64::total_cmp);
+    let q = |p: f64| r[((p * (r.len() - 1) as f64).round() as usize).min(r.len() - 1)];
+    Some([q(0.025), q(0.975)])
 }
 
 /// The summary of `episodes` of `model` in `setting`.
@@ -857,13 +909,14 @@ pub fn summarise_loop(model: &str, setting: &str, episodes: &[LoopEpisode]) -> L
         distance_m: distance,
         infractions,
         infractions_by_type: by_type,
-        distance_per_infraction_m: Stat::of(
+        distance_per_infraction_m: distance / infractions.max(1) as f64,
+        distance_per_infraction_ci95: bootstrap_ratio_ci(episodes),
+        episode_distance_per_infraction_m: Stat::of(
             &episodes
                 .iter()
                 .map(LoopEpisode::distance_per_infraction)
                 .collect::<Vec<_>>(),
         ),
-        pooled_distance_per_infraction_m: distance / infractions.max(1) as f64,
         attempts,
         successes,
         open_attempts: episodes.iter().map(|e| e.open_attempts).sum(),
@@ -884,16 +937,20 @@ pub struct Table3Row {
     pub model: String,
     /// Overtaking success rate (None without attempts, e.g. without a crowd).
     pub success_rate: Option<f64>,
-    /// Mean over episodes of distance / max(1, infractions), m.
-    pub distance_per_infraction_m: Option<f64>,
+    /// Distance between infractions, total distance / max(1, total infractions), m.
+    pub distance_per_infraction_m: f64,
     /// Number of episodes.
     pub episodes: usize,
     /// Setting (`no-crowd`, `crowd`).
     pub setting: String,
-    /// 95 % CI half-width of `distance_per_infraction_m`.
-    pub distance_per_infraction_ci95: Option<f64>,
-    /// Total distance / total infractions, m.
-    pub pooled_distance_per_infraction_m: f64,
+    /// 95 % bootstrap interval of `distance_per_infraction_m`, m.
+    pub distance_per_infraction_ci95: Option<[f64; 2]>,
+    /// Mean over episodes of distance / max(1, infractions), m.
+    pub episode_distance_per_infraction_m: Option<f64>,
+    /// Half-width of its Student-t 95 % CI, m.
+    pub episode_distance_per_infraction_ci95: Option<f64>,
+    /// Half-width of the normal-approximation 95 % CI of the success rate.
+    pub success_rate_ci95: Option<f64>,
     /// Infractions, all episodes.
     pub infractions: usize,
     /// Infractions by kind.
@@ -913,11 +970,13 @@ impl From<&LoopSummary> for Table3Row {
         Table3Row {
             model: s.model.clone(),
             success_rate: s.success_rate,
-            distance_per_infraction_m: s.distance_per_infraction_m.mean,
+            distance_per_infraction_m: s.distance_per_infraction_m,
             episodes: s.episodes,
             setting: s.setting.clone(),
-            distance_per_infraction_ci95: s.distance_per_infraction_m.ci95,
-            pooled_distance_per_infraction_m: s.pooled_distance_per_infraction_m,
+            distance_per_infraction_ci95: s.distance_per_infraction_ci95,
+            episode_distance_per_infraction_m: s.episode_distance_per_infraction_m.mean,
+            episode_distance_per_infraction_ci95: s.episode_distance_per_infraction_m.ci95,
+            success_rate_ci95: s.success_rate_ci95,
             infractions: s.infractions,
             infractions_by_type: s.infractions_by_type.clone(),
             attempts: s.attempts,
@@ -931,15 +990,15 @@ impl From<&LoopSummary> for Table3Row {
 /// A plain-text table of summaries (one line each).
 pub fn table3_text(rows: &[LoopSummary]) -> String {
     let mut s = format!(
-        "{:<10} {:<9} {:>4} {:>9} {:>18} {:>6} {:>24} {:>10}\n",
+        "{:<10} {:<9} {:>4} {:>9} {:>22} {:>6} {:>20} {:>12}\n",
         "model",
         "setting",
         "eps",
         "dist m",
-        "m/infraction",
+        "m/infraction [95%]",
         "infr",
         "ped/obst/wall/head",
-        "overtake"
+        "overtaken"
     );
     for r in rows {
         let k = |n: &str| r.infractions_by_type.get(n).copied().unwrap_or(0);
@@ -948,12 +1007,15 @@ pub fn table3_text(rows: &[LoopSummary]) -> String {
             None => "–".into(),
         };
         s += &format!(
-            "{:<10} {:<9} {:>4} {:>9.1} {:>18} {:>6} {:>24} {:>10}\n",
+            "{:<10} {:<9} {:>4} {:>9.1} {:>22} {:>6} {:>20} {:>12}\n",
             r.model,
             r.setting,
             r.episodes,
             r.distance_m,
-            r.distance_per_infraction_m.fmt(1),
+            match r.distance_per_infraction_ci95 {
+                Some([lo, hi]) => format!("{:.1} [{lo:.1}, {hi:.1}]", r.distance_per_infraction_m),
+                None => format!("{:.1}", r.distance_per_infraction_m),
+            },
             r.infractions,
             format!(
                 "{}/{}/{}/{}",
@@ -1054,6 +1116,7 @@ mod tests {
                         InfractionKind::Pedestrian
                     },
                     ped: None,
+                    approach_mps: None,
                     pos: [0.0; 2],
                     distance_m: 1.0,
                     reset_to: [0.0; 2],
@@ -1076,12 +1139,17 @@ mod tests {
             wall_s: 0.0,
         };
         let s = summarise_loop("m", "crowd", &[ep(30.0, 0, 3, 1), ep(20.0, 2, 0, 0)]);
+        assert_eq!(s.distance_per_infraction_m, 25.0, "50 m / 2");
         assert_eq!(
-            s.distance_per_infraction_m.mean,
+            s.episode_distance_per_infraction_m.mean,
             Some(20.0),
             "(30/1 + 20/2) / 2"
         );
-        assert_eq!(s.pooled_distance_per_infraction_m, 25.0);
+        let [lo, hi] = s.distance_per_infraction_ci95.unwrap();
+        assert!(
+            lo <= 25.0 && 25.0 <= hi && lo >= 10.0 && hi <= 60.0,
+            "{lo} {hi}"
+        );
         assert_eq!(s.success_rate, Some(0.75));
         assert_eq!((s.attempts, s.successes, s.open_attempts), (4, 3, 2));
         assert_eq!(s.infractions_by_type["wall"], 1);

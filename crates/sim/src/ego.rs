@@ -151,6 +151,12 @@ pub struct EgoParams {
     pub heading_tau: f64,
     /// Fastest the ego can walk, m/s.
     pub max_speed: f64,
+    /// Weight of the (non-contact) repulsion of building fronts and obstacles on the ego, with
+    /// their contact force at `max(w, 0.3)`. None (the default): the whole wall and obstacle
+    /// force at `max(social_weight, 0.3)`, which also steers a controller away from walls; 0 for
+    /// a controller that must keep off walls itself (the steering-only closed loop).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wall_weight: Option<f64>,
 }
 
 impl Default for EgoParams {
@@ -161,6 +167,7 @@ impl Default for EgoParams {
             social_weight: 0.35,
             heading_tau: 0.15,
             max_speed: 2.2,
+            wall_weight: None,
         }
     }
 }

@@ -281,11 +281,28 @@ impl World {
             }
         }
         let (d, n) = self.scene.nearest_wall(self.ego.pos);
-        a += boundary_force(&sfm, d, n, ep.radius) * ep.social_weight.max(0.3);
         let obstacles = self
             .scene
             .obstacles_in(self.ego.pos.x - 3.0, self.ego.pos.x + 3.0);
-        a += obstacle_forces(&sfm, &obstacles, self.ego.pos, ep.radius) * ep.social_weight.max(0.3);
+        match ep.wall_weight {
+            None => {
+                a += boundary_force(&sfm, d, n, ep.radius) * ep.social_weight.max(0.3);
+                a += obstacle_forces(&sfm, &obstacles, self.ego.pos, ep.radius)
+                    * ep.social_weight.max(0.3);
+            }
+            Some(w) => {
+                // Repulsion (no contact term) at w, contact (no repulsion) at max(w, 0.3).
+                let repel = SfmParams { body_k: 0.0, ..sfm };
+                let touch = SfmParams {
+                    wall_u0: 0.0,
+                    ..sfm
+                };
+                for (p, k) in [(repel, w), (touch, w.max(0.3))] {
+                    a += boundary_force(&p, d, n, ep.radius) * k;
+                    a += obstacle_forces(&p, &obstacles, self.ego.pos, ep.radius) * k;
+                }
+            }
+        }
         // An invisible ego is handed to the crowd far outside every interaction range.
         let seen = if self.ego_invisible {
             EgoBody {
