@@ -1,5 +1,6 @@
 //! Table III's bounds: the shadow expert's own steering (upper) and s ≡ 0 (lower), in the
-//! unseen street E3 with and without the crowd (gaze-modulated dropout, docs/drive.md).
+//! unseen street E3 with and without the crowd (gaze-modulated dropout, docs/drive.md), plus
+//! the crowd with an invisible ego.
 //!
 //! ```text
 //! cargo run --release -p gazenav-drive --example table3_bounds -- OUT [EPISODES] [SECONDS]
@@ -22,8 +23,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let episodes: usize = args.next().map_or(Ok(10), |a| a.parse())?;
     let seconds: f64 = args.next().map_or(Ok(30.0), |a| a.parse())?;
     let mut summaries = Vec::new();
-    for crowd in [false, true] {
-        let spec = LoopSpec::table3(crowd, seconds);
+    // The paper's two settings, and the crowd with an invisible ego (nobody steps aside).
+    for (crowd, invisible) in [(false, false), (true, false), (true, true)] {
+        let spec = LoopSpec {
+            invisible,
+            ..LoopSpec::table3(crowd, seconds)
+        };
         let policies: [Box<dyn SteeringPolicy>; 2] =
             [Box::new(ExpertSteering), Box::new(ZeroSteering)];
         for mut p in policies {

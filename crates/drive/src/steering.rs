@@ -668,6 +668,9 @@ pub struct LoopSpec {
     /// (a straight street is kept at s ≡ 0 from an aligned start; the random start of the paper
     /// is its analogue).
     pub start_yaw_deg: f64,
+    /// Whether the crowd ignores the ego (CrowdNav's invisible robot): nobody steps aside, so a
+    /// pass needs the policy's own steering.
+    pub invisible: bool,
 }
 
 impl LoopSpec {
@@ -680,14 +683,17 @@ impl LoopSpec {
             seconds,
             dataset_seed: 1,
             start_yaw_deg: 10.0,
+            invisible: false,
         }
     }
-    /// Name of the setting: `no-crowd` or `crowd`.
+    /// Name of the setting: `no-crowd`, `crowd`, or `crowd-invisible` / `no-crowd-invisible`
+    /// with an invisible ego.
     pub fn setting(&self) -> &'static str {
-        if self.crowd {
-            "crowd"
-        } else {
-            "no-crowd"
+        match (self.crowd, self.invisible) {
+            (true, false) => "crowd",
+            (false, false) => "no-crowd",
+            (true, true) => "crowd-invisible",
+            (false, true) => "no-crowd-invisible",
         }
     }
 }
@@ -749,6 +755,7 @@ pub fn run_loop_episode(
     let yaw =
         (2.0 * gazenav_sim::geom::hash01(cfg.seed, 7, 71) - 1.0) * spec.start_yaw_deg.to_radians();
     let mut w = SteeredWorld::new(cfg);
+    w.world.set_ego_invisible(spec.invisible);
     w.set_start_yaw(yaw);
     w.run(policy, spec.seconds, spec.setting(), seed)
         .map_err(|message| DriveError::Policy {
@@ -990,7 +997,7 @@ impl From<&LoopSummary> for Table3Row {
 /// A plain-text table of summaries (one line each).
 pub fn table3_text(rows: &[LoopSummary]) -> String {
     let mut s = format!(
-        "{:<10} {:<9} {:>4} {:>9} {:>22} {:>6} {:>20} {:>12}\n",
+        "{:<10} {:<18} {:>4} {:>9} {:>22} {:>6} {:>20} {:>12}\n",
         "model",
         "setting",
         "eps",
@@ -1007,7 +1014,7 @@ pub fn table3_text(rows: &[LoopSummary]) -> String {
             None => "–".into(),
         };
         s += &format!(
-            "{:<10} {:<9} {:>4} {:>9.1} {:>22} {:>6} {:>20} {:>12}\n",
+            "{:<10} {:<18} {:>4} {:>9.1} {:>22} {:>6} {:>20} {:>12}\n",
             r.model,
             r.setting,
             r.episodes,
