@@ -324,6 +324,9 @@ pub struct Infraction {
     /// towards the ego, m/s (who walked into whom).
     #[serde(default)]
     pub approach_mps: Option<[f64; 2]>,
+    /// The shadow's mode at the time (1: passing).
+    #[serde(default)]
+    pub mode: u8,
     /// Where the ego was, [x, y] m.
     pub pos: [f64; 2],
     /// Distance walked since the previous infraction (or the start), m.
@@ -624,6 +627,7 @@ impl SteeredWorld {
                         kind,
                         ped,
                         approach_mps: approach,
+                        mode: self.handle.borrow().mode,
                         pos: [pos.x, pos.y],
                         distance_m: since,
                         reset_to: [spot.x, spot.y],
@@ -1124,6 +1128,7 @@ mod tests {
                     },
                     ped: None,
                     approach_mps: None,
+                    mode: 0,
                     pos: [0.0; 2],
                     distance_m: 1.0,
                     reset_to: [0.0; 2],

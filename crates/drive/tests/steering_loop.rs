@@ -86,6 +86,34 @@ fn zero_steering_in_crossing_makes_wall_infractions_that_are_counted_and_reset()
     assert!(e.infractions.is_empty(), "{:?}", e.infractions);
 }
 
+/// Always the same steering.
+struct Constant(f64);
+
+impl SteeringPolicy for Constant {
+    fn name(&self) -> String {
+        format!("constant-{}", self.0)
+    }
+    fn steer(&mut self, _input: &gazenav_drive::steering::SteerInput) -> Result<f64, String> {
+        Ok(self.0)
+    }
+}
+
+#[test]
+fn walking_round_in_circles_leaves_the_walkway_direction() {
+    // Full left steering turns the walker round; each time it faces backwards for over a
+    // second (or meets a front) it is counted and put back heading along the street.
+    let e = walk(&quiet_street(20.0), 1, 0.0, &mut Constant(1.0));
+    let heading = e.count(InfractionKind::Heading);
+    assert!(heading >= 2, "{:?}", e.infractions);
+    for w in e.infractions.windows(2) {
+        assert!(w[1].t_s - w[0].t_s >= DEBOUNCE_S);
+    }
+    // Steering outside [−1, 1] is clamped: the same walk.
+    let f = walk(&quiet_street(20.0), 1, 0.0, &mut Constant(3.0));
+    assert_eq!(f.infractions.len(), e.infractions.len());
+    assert_eq!(f.distance_m, e.distance_m);
+}
+
 fn ped(id: u32, pos: V2, speed: f64, seed: u64) -> Pedestrian {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let look = Appearance::random(&mut rng);
