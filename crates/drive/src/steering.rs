@@ -24,7 +24,10 @@
 //!   [`CLEARANCE_M`] (body gap) from every pedestrian, obstacle and building front, heading along
 //!   the route (a crossing: towards the far side) at the shadow's speed.
 //! - **Distance** is the ego's path length (Σ|Δp| per physics step; interventions' jumps not
-//!   counted); per episode, distance per infraction = distance / max(1, infractions).
+//!   counted); distance per infraction = total distance / max(1, total infractions) over a
+//!   setting, with a bootstrap interval over episodes ([`summarise_loop`]).
+//! - **Forces**: [`loop_config`] turns the ego's social and wall repulsion off (only contact
+//!   forces push it), so that the policy, not the simulator, keeps it off people and walls.
 //! - **Overtaking** (the Overtaking scenario): an attempt starts when the shadow starts a pass
 //!   (its mode switches to 1; the target is its pass target, a slower same-direction pedestrian
 //!   ahead in its lane, by the controller's own `in_lane` rule). It succeeds when the ego is
