@@ -15,6 +15,104 @@ pub enum GmdCommand {
     /// Fig. 7's panels from a finished study: unseen crops with their gaze map and each run's
     /// Grad-CAM on conv2 (`OUT/gradcam.png`).
     Gradcam(GradcamArgs),
+    /// Table III: a study's policies steer the walker in the unseen environment E3 (speed and
+    /// mode from the scripted walker in shadow), with and without the crowd; infractions,
+    /// interventions, overtaking success and distance between infractions, beside the expert
+    /// and zero steering (`OUT/table3.json`; episodes resumable).
+    ClosedLoop(LoopArgs),
+}
+
+/// Arguments of `gazenav gmd closed-loop`.
+#[derive(Debug, Clone, Args)]
+pub struct LoopArgs {
+    /// The study folder.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Policies (labels under `OUT/runs`; estimated gaze only: no eye tracker in the loop).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "no_gaze,gaze_input-estimated,gaze_dropout-estimated"
+    )]
+    pub runs: Vec<String>,
+    /// Training seed of the policies.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Episodes per policy and setting (episode i uses seed i).
+    #[arg(long, default_value_t = 10)]
+    pub episodes: usize,
+    /// Seconds per episode.
+    #[arg(long, default_value_t = 30.0)]
+    pub seconds: f64,
+    /// Print the rows as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// A study's PilotNet as a closed-loop steering policy.
+struct StudyPolicy {
+    name: String,
+    live: gazenav_gmd::live::LiveSteering,
+}
+
+impl gazenav_drive::steering::SteeringPolicy for StudyPolicy {
+    fn name(&self) -> String {
+        self.name.clone()
+    }
+    fn steer(&mut self, input: &gazenav_drive::steering::SteerInput) -> Result<f64, String> {
+        self.live
+            .steer(input.image, input.mode)
+            .map(f64::from)
+            .map_err(|e| e.to_string())
+    }
+}
+
+fn closed_loop(a: LoopArgs) -> anyhow::Result<()> {
+    use gazenav_drive::steering::{
+        run_closed_loop, table3_text, ExpertSteering, LoopSpec, SteeringPolicy, Table3Row,
+        ZeroSteering,
+    };
+    let mut policies: Vec<Box<dyn SteeringPolicy>> =
+        vec![Box::new(ExpertSteering), Box::new(ZeroSteering)];
+    for label in &a.runs {
+        let live = gazenav_gmd::live::LiveSteering::load(&a.out, label, a.seed)?;
+        policies.push(Box::new(StudyPolicy {
+            name: label.clone(),
+            live,
+        }));
+    }
+    let mut summaries = vec![];
+    for crowd in [false, true] {
+        let spec = LoopSpec::table3(crowd, a.seconds);
+        for p in policies.iter_mut() {
+            let name = p.name();
+            let (s, _) = run_closed_loop(
+                p.as_mut(),
+                &spec,
+                a.episodes,
+                0,
+                Some(&a.out),
+                &mut |i, n| eprint!("\rgmd closed loop: {name} {} {i}/{n}   ", spec.setting()),
+            )?;
+            eprintln!();
+            summaries.push(s);
+        }
+    }
+    let rows: Vec<Table3Row> = summaries.iter().map(Table3Row::from).collect();
+    gazenav_gmd::store::write_json(&a.out.join("table3.json"), &rows)?;
+    // The study's results.json carries Table III once it exists.
+    let results = a.out.join("results.json");
+    if results.exists() {
+        let mut r: serde_json::Value = gazenav_gmd::store::read_json(&results)?;
+        r["table3"] = serde_json::to_value(&rows)?;
+        gazenav_gmd::store::write_json(&results, &r)?;
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&rows)?);
+    } else {
+        print!("{}", table3_text(&summaries));
+    }
+    Ok(())
 }
 
 /// Arguments of `gazenav gmd gradcam`.
@@ -66,6 +164,7 @@ pub struct StudyArgs {
 pub fn run(c: GmdCommand) -> anyhow::Result<()> {
     match c {
         GmdCommand::Study(a) => study(a),
+        GmdCommand::ClosedLoop(a) => closed_loop(a),
         GmdCommand::Gradcam(a) => {
             let cfg: StudyConfig = gazenav_gmd::store::read_json(&a.out.join("study.json"))?;
             let p = gazenav_gmd::study::gradcam_figure(&cfg, &a.out, &a.runs, a.n)?;

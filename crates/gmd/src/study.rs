@@ -521,6 +521,10 @@ pub fn run_study(cfg: &StudyConfig, out: &Path, progress: &mut dyn StudyProgress
         table1,
         runs,
         figures: extra,
+        table3: match out.join("table3.json") {
+            p if p.exists() => store::read_json(&p)?,
+            _ => serde_json::json!([]),
+        },
         references,
         wall_s: t_start.elapsed().as_secs_f64(),
     };
@@ -811,6 +815,9 @@ pub struct Study {
     /// The figure runs (dp grid, training fractions, matched uniform dropout), seed
     /// [`FIGURE_SEED`].
     pub figures: Vec<RunResult>,
+    /// Table III rows (`OUT/table3.json`, written by `gazenav gmd closed-loop`), if run.
+    #[serde(default)]
+    pub table3: serde_json::Value,
     /// Zero-steering and training-mean MAE.
     pub references: BTreeMap<String, BTreeMap<String, f64>>,
     /// Wall time of this invocation, s.
@@ -962,7 +969,7 @@ impl Study {
             "references": self.references,
             "table1": t1,
             "table2": t2,
-            "table3": [],
+            "table3": self.table3,
             "table4": t4,
         })
     }
