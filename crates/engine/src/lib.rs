@@ -36,7 +36,7 @@ pub mod state;
 #[cfg(test)]
 mod tests;
 
-pub use checkpoint::{load_model, save_model, save_model_atomic, Checkpoints};
+pub use checkpoint::{best_model, load_model, save_model, save_model_atomic, Checkpoints};
 pub use clip::clip_grad_norm;
 pub use error::EngineError;
 pub use fit::{

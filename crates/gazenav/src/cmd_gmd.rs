@@ -20,6 +20,38 @@ pub enum GmdCommand {
     /// interventions, overtaking success and distance between infractions, beside the expert
     /// and zero steering (`OUT/table3.json`; episodes resumable).
     ClosedLoop(LoopArgs),
+    /// Why a policy does (not) beat zero steering: retrain a study's Table II policies with
+    /// another loss, more epochs, or the epoch chosen on validation, on the study's own data
+    /// (`OUT/runs/LABEL-LOSS-eN[-best]/seed-S`; resumable), and print each run's MAE on the
+    /// training tuples and every split, split into tuples where the expert held its heading and
+    /// where it turned.
+    Probe(ProbeArgs),
+}
+
+/// Arguments of `gazenav gmd probe`.
+#[derive(Debug, Clone, Args)]
+pub struct ProbeArgs {
+    /// The study folder (`gazenav gmd study --out`).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Policies (Table II labels, e.g. `no_gaze`, `gaze_dropout-real`; comma-separated).
+    #[arg(long, value_delimiter = ',', default_value = "no_gaze")]
+    pub runs: Vec<String>,
+    /// Training seeds (comma-separated).
+    #[arg(long, value_delimiter = ',', default_value = "0")]
+    pub seeds: Vec<u64>,
+    /// Training loss: `mse` (the study's), `l1`, or `huberD` (Huber with δ = D steering units).
+    #[arg(long, default_value = "mse")]
+    pub loss: gazenav_gmd::PilotLoss,
+    /// Epochs (default: the study's).
+    #[arg(long)]
+    pub epochs: Option<usize>,
+    /// Keep the epoch with the lowest validation MAE instead of the last.
+    #[arg(long)]
+    pub best: bool,
+    /// Print the runs and zero steering's breakdown as JSON.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Arguments of `gazenav gmd closed-loop`.
@@ -165,6 +197,7 @@ pub fn run(c: GmdCommand) -> anyhow::Result<()> {
     match c {
         GmdCommand::Study(a) => study(a),
         GmdCommand::ClosedLoop(a) => closed_loop(a),
+        GmdCommand::Probe(a) => probe(a),
         GmdCommand::Gradcam(a) => {
             let cfg: StudyConfig = gazenav_gmd::store::read_json(&a.out.join("study.json"))?;
             let p = gazenav_gmd::study::gradcam_figure(&cfg, &a.out, &a.runs, a.n)?;
@@ -193,6 +226,74 @@ impl StudyProgress for Stages {
     fn stage(&mut self, what: &str) {
         eprintln!("gmd: {what}");
     }
+}
+
+fn probe(a: ProbeArgs) -> anyhow::Result<()> {
+    use gazenav_gmd::study::{run_probe, zero_breakdown, Recipe};
+    let cfg: StudyConfig = gazenav_gmd::store::read_json(&a.out.join("study.json"))?;
+    let recipe = Recipe {
+        loss: a.loss,
+        epochs: a.epochs.unwrap_or(cfg.epochs),
+        best_on_validation: a.best,
+    };
+    let runs = run_probe(
+        &a.out,
+        &a.runs,
+        &a.seeds,
+        &recipe,
+        &mut Stages(Bar::default()),
+    )?;
+    let zero = zero_breakdown(&a.out)?;
+    if a.json {
+        let v = serde_json::json!({"recipe": recipe, "zero_steering": zero, "runs": runs});
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    println!(
+        "recipe: loss {}, {} epochs{}; quiet = expert |steering| < {}°",
+        recipe.loss.name(),
+        recipe.epochs,
+        if recipe.best_on_validation {
+            ", epoch chosen on validation"
+        } else {
+            ""
+        },
+        gazenav_gmd::study::QUIET_DEG
+    );
+    println!("\n| run | seed | split | MAE ° | quiet MAE ° (n) | |pred| on quiet ° | turn MAE ° (n) | zero on turns ° |");
+    println!("|---|---:|---|---:|---:|---:|---:|---:|");
+    for split in ["train", "validation", "seen", "unseen"] {
+        if let Some(z) = zero.get(split) {
+            println!(
+                "| zero steering | – | {split} | {:.3} | {:.3} ({}) | 0 | {:.3} ({}) | {:.3} |",
+                (z.quiet_deg * z.n_quiet as f64 + z.turn_zero_deg * z.n_turn as f64)
+                    / (z.n_quiet + z.n_turn).max(1) as f64,
+                z.quiet_deg,
+                z.n_quiet,
+                z.turn_zero_deg,
+                z.n_turn,
+                z.turn_zero_deg
+            );
+        }
+        for r in &runs {
+            let (Some(m), Some(b)) = (r.mae_deg.get(split), r.mae_by_label.get(split)) else {
+                continue;
+            };
+            println!(
+                "| {}{} | {} | {split} | {m:.3} | {:.3} ({}) | {:.3} | {:.3} ({}) | {:.3} |",
+                r.variant.label(),
+                recipe.tag(),
+                r.seed,
+                b.quiet_deg,
+                b.n_quiet,
+                b.quiet_pred_deg,
+                b.turn_deg,
+                b.n_turn,
+                b.turn_zero_deg
+            );
+        }
+    }
+    Ok(())
 }
 
 fn study(a: StudyArgs) -> anyhow::Result<()> {

@@ -78,4 +78,16 @@ fn the_tiny_study_and_its_closed_loop_write_the_issues_tables() {
     ]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("recorded gaze"));
+    // The probe: Huber loss, the epoch chosen on validation, zero steering's breakdown beside.
+    let p: serde_json::Value = serde_json::from_str(&ok(&[
+        "gmd", "probe", "--out", out, "--runs", "no_gaze", "--loss", "huber0.1", "--epochs", "1",
+        "--best", "--json",
+    ]))
+    .unwrap();
+    assert_eq!(p["recipe"]["loss"]["huber"]["delta"], 0.1);
+    assert!(p["runs"][0]["mae_deg"]["train"].is_number());
+    assert!(p["zero_steering"]["unseen"]["turn_zero_deg"].is_number());
+    let o = gazenav(&["gmd", "probe", "--out", out, "--loss", "huber"]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("unknown loss"));
 }

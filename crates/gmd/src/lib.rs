@@ -28,7 +28,7 @@ pub mod study;
 pub mod uncertainty;
 pub mod variant;
 
-pub use policy::{mae_deg, predict, BranchedPilot, PilotTask};
+pub use policy::{mae_deg, predict, BranchedPilot, PilotLoss, PilotTask};
 pub use set::{Normalisation, Split, TupleMeta, TupleSet};
 pub use study::{run_study, Study, StudyConfig, StudyProgress};
 pub use variant::{GazeSource, ModelKind, Variant};

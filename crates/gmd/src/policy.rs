@@ -10,6 +10,7 @@ use gazenav_models::pilotnet::PilotNet;
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
 
 use crate::set::{Normalisation, TupleSet};
 use crate::variant::Variant;
@@ -91,8 +92,70 @@ pub struct BranchBatch {
     pub y: Tensor<2>,
 }
 
-/// Trains a [`BranchedPilot`] by MSE on the steering labels (PilotNet's loss; the TNNLS paper
-/// does not name one).
+/// The policy's training loss on the steering error e = ŝ − s (per tuple, averaged over the
+/// batch). The TNNLS paper names none; PilotNet trains by MSE, but Table II scores MAE, whose
+/// optimal constant is the labels' median, not their mean.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum PilotLoss {
+    /// e² (PilotNet's; the study's default).
+    #[default]
+    Mse,
+    /// |e|: the metric itself.
+    L1,
+    /// Huber's loss: e²/2 for |e| ≤ δ, δ(|e| − δ/2) beyond (as `torch.nn.HuberLoss`), δ in
+    /// steering units.
+    Huber {
+        /// Where the quadratic part ends, steering units.
+        delta: f64,
+    },
+}
+
+impl PilotLoss {
+    /// The name used in run labels and on the command line (`mse`, `l1`, `huber0.1`).
+    pub fn name(&self) -> String {
+        match self {
+            PilotLoss::Mse => "mse".into(),
+            PilotLoss::L1 => "l1".into(),
+            PilotLoss::Huber { delta } => format!("huber{delta}"),
+        }
+    }
+
+    /// The loss of each element of `e`, summed.
+    pub fn sum(&self, e: Tensor<2>) -> Tensor<1> {
+        match *self {
+            PilotLoss::Mse => e.square().sum(),
+            PilotLoss::L1 => e.abs().sum(),
+            PilotLoss::Huber { delta } => {
+                // With q = min(|e|, δ): q²/2 + δ(|e| − q) is e²/2 inside and δ(|e| − δ/2)
+                // outside, one expression without masks.
+                let a = e.abs();
+                let q = a.clone().clamp_max(delta);
+                q.clone().square().mul_scalar(0.5) + (a - q).mul_scalar(delta)
+            }
+            .sum(),
+        }
+    }
+}
+
+impl std::str::FromStr for PilotLoss {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "mse" => Ok(PilotLoss::Mse),
+            "l1" => Ok(PilotLoss::L1),
+            _ => match s.strip_prefix("huber").map(str::parse::<f64>) {
+                Some(Ok(delta)) if delta > 0.0 => Ok(PilotLoss::Huber { delta }),
+                _ => Err(format!(
+                    "unknown loss {s:?} (mse, l1, huberD with D > 0, e.g. huber0.1)"
+                )),
+            },
+        }
+    }
+}
+
+/// Trains a [`BranchedPilot`] on the steering labels by [`PilotLoss`] (MSE by default:
+/// PilotNet's loss; the TNNLS paper does not name one).
 pub struct PilotTask<'a> {
     /// The tuples.
     pub set: &'a TupleSet,
@@ -110,6 +173,8 @@ pub struct PilotTask<'a> {
     pub branches: usize,
     /// Degrees per unit of steering, for the validation MAE.
     pub deg_per_unit: f64,
+    /// The training loss.
+    pub loss: PilotLoss,
 }
 
 impl Task for PilotTask<'_> {
@@ -141,14 +206,14 @@ impl Task for PilotTask<'_> {
     }
 
     fn loss(&self, model: &BranchedPilot, batch: &Self::Batch) -> Loss {
-        // Σ over branches of the squared errors, over the whole batch: the MSE of the batch.
+        // Σ over branches of the per-tuple losses, over the whole batch: the batch's mean loss.
         let n: usize = batch.iter().flatten().map(|b| b.y.dims()[0]).sum();
         let mut sse: Option<Tensor<1>> = None;
         for (net, part) in model.nets.iter().zip(batch) {
             let Some(part) = part else { continue };
-            let e = (net.forward(part.x.clone(), &part.keep) - part.y.clone())
-                .square()
-                .sum();
+            let e = self
+                .loss
+                .sum(net.forward(part.x.clone(), &part.keep) - part.y.clone());
             sse = Some(match sse {
                 Some(s) => s + e,
                 None => e,

@@ -14,7 +14,9 @@ use std::time::Instant;
 use burn::module::Module;
 use burn::tensor::Device;
 use gazenav_data::{Recording, Scenario};
-use gazenav_engine::{fit, init_seed, Checkpoints, FitConfig, Progress, Schedule};
+use gazenav_engine::{
+    best_model, fit, init_seed, load_model, Checkpoints, FitConfig, Progress, Schedule,
+};
 use gazenav_gaze::saliency::{cc, kl_div};
 use gazenav_models::pix2pix::Pix2PixConfig;
 use gazenav_sim::environments::{plan_environments, planned, EnvironmentsSpec};
@@ -22,7 +24,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::build::{build_set, BuildConfig};
 use crate::gaze_net::{estimate_maps, predicted_maps, real_maps, GazeNet, GazeNetTask};
-use crate::policy::{mae_deg, predict, BranchedPilot, PilotTask};
+use crate::policy::{mae_deg, predict, BranchedPilot, PilotLoss, PilotTask};
 use crate::set::{Split, TupleSet, CROP_H, CROP_W};
 use crate::store;
 use crate::uncertainty::{mc_dropout, McDropout};
@@ -252,6 +254,98 @@ pub struct RunResult {
     /// companion), with the share of crop area they cover for reference.
     #[serde(default)]
     pub cam: BTreeMap<String, CamShare>,
+    /// How it was trained beyond the study's configuration (absent: the study's own recipe,
+    /// MSE for the configured epochs, last epoch kept).
+    #[serde(default)]
+    pub recipe: Option<Recipe>,
+    /// MAE split by what the expert did, by split: tuples where it held its heading
+    /// (|label| < [`QUIET_DEG`]) and where it turned — where a policy's error comes from.
+    #[serde(default)]
+    pub mae_by_label: BTreeMap<String, ErrorBreakdown>,
+}
+
+/// Steering below this (degrees) counts as holding the heading in [`ErrorBreakdown`].
+pub const QUIET_DEG: f64 = 1.0;
+
+/// A split's MAE on the tuples where the expert held its heading and where it turned, beside
+/// zero steering's on the same tuples.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ErrorBreakdown {
+    /// Tuples with |label| < [`QUIET_DEG`].
+    pub n_quiet: usize,
+    /// The policy's MAE on them, degrees.
+    pub quiet_deg: f64,
+    /// Tuples with |label| ≥ [`QUIET_DEG`].
+    pub n_turn: usize,
+    /// The policy's MAE on them, degrees.
+    pub turn_deg: f64,
+    /// Zero steering's MAE on them (the mean |label|), degrees.
+    pub turn_zero_deg: f64,
+    /// Mean |prediction| on the quiet tuples, degrees (what the policy adds where the expert
+    /// goes straight).
+    pub quiet_pred_deg: f64,
+}
+
+impl ErrorBreakdown {
+    fn of(set: &TupleSet, idx: &[usize], pred: &[f32], deg: f64) -> Self {
+        let (mut nq, mut q, mut qp, mut nt, mut t, mut tz) = (0, 0.0, 0.0, 0, 0.0, 0.0);
+        for (&i, &p) in idx.iter().zip(pred) {
+            let y = set.meta[i].steering as f64 * deg;
+            let p = p.clamp(-1.0, 1.0) as f64 * deg;
+            if y.abs() < QUIET_DEG {
+                nq += 1;
+                q += (p - y).abs();
+                qp += p.abs();
+            } else {
+                nt += 1;
+                t += (p - y).abs();
+                tz += y.abs();
+            }
+        }
+        let per = |s: f64, n: usize| s / n.max(1) as f64;
+        ErrorBreakdown {
+            n_quiet: nq,
+            quiet_deg: per(q, nq),
+            n_turn: nt,
+            turn_deg: per(t, nt),
+            turn_zero_deg: per(tz, nt),
+            quiet_pred_deg: per(qp, nq),
+        }
+    }
+}
+
+/// How one policy is trained: the loss, the epochs (before a training fraction's scaling), and
+/// whether the epoch with the lowest validation MAE is kept instead of the last.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Recipe {
+    /// Training loss.
+    pub loss: PilotLoss,
+    /// Epochs at the full training set.
+    pub epochs: usize,
+    /// Keep the epoch with the lowest validation MAE (chosen on validation, never on a test
+    /// split).
+    pub best_on_validation: bool,
+}
+
+impl Recipe {
+    /// The study's own: MSE for the configured epochs, the last epoch kept.
+    pub fn study(cfg: &StudyConfig) -> Self {
+        Recipe {
+            loss: PilotLoss::Mse,
+            epochs: cfg.epochs,
+            best_on_validation: false,
+        }
+    }
+
+    /// The run-label suffix of a recipe other than the study's (`-l1-e20-best`).
+    pub fn tag(&self) -> String {
+        format!(
+            "-{}-e{}{}",
+            self.loss.name(),
+            self.epochs,
+            if self.best_on_validation { "-best" } else { "" }
+        )
+    }
 }
 
 /// Where a policy's Grad-CAM mass lies, over a split's evaluation tuples.
@@ -350,38 +444,93 @@ pub fn balanced_subset(set: &TupleSet, train: &[usize], n: usize) -> Vec<usize> 
     out
 }
 
-/// Runs (or continues) the study in `out`.
-pub fn run_study(cfg: &StudyConfig, out: &Path, progress: &mut dyn StudyProgress) -> Result<Study> {
-    std::fs::create_dir_all(out).map_err(|e| gazenav_data::DataError::io(out, e))?;
-    let cfg_path = out.join("study.json");
-    if cfg_path.exists() {
-        let saved: StudyConfig = store::read_json(&cfg_path)?;
-        // The seeds are not part of a study's identity: runs of other seeds (e.g. one process
-        // per seed) add to the same folder, and `results.json` reports the seeds asked for.
-        let identity = |c: &StudyConfig| StudyConfig {
-            seeds: vec![],
-            dp_grid: vec![],
-            fractions: vec![],
-            matched_uniform: false,
-            ..c.clone()
-        };
-        let same = identity(&saved) == identity(cfg);
-        if !same {
-            return Err(StudyError::Invalid(format!(
-                "{} holds a study with another configuration (preset {:?}); use another --out",
-                out.display(),
-                saved.preset
-            )));
-        }
-    } else {
-        store::write_json(&cfg_path, cfg)?;
+/// What the study has cost so far, summed over every invocation that did work
+/// (`OUT/cost.json`, updated after each stage): a study resumed over several sittings still
+/// reports its whole wall time and the largest resident set any of its processes reached.
+/// Stages found complete at the start of an invocation add nothing.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Cost {
+    /// Wall time by stage (`simulate`, `tuples`, `gaze_net`, `policies`), s.
+    pub stages_s: BTreeMap<String, f64>,
+    /// Invocations of `run_study` on this folder.
+    pub invocations: usize,
+    /// Peak resident set of any invocation, MB (Linux `VmHWM`; 0 where unknown).
+    pub peak_rss_mb: f64,
+}
+
+impl Cost {
+    fn path(out: &Path) -> PathBuf {
+        out.join("cost.json")
     }
-    let t_start = Instant::now();
+
+    /// The ledger of `out` (empty for a study begun before it existed).
+    pub fn read(out: &Path) -> Result<Self> {
+        let p = Self::path(out);
+        Ok(if p.exists() {
+            store::read_json(&p)?
+        } else {
+            Cost::default()
+        })
+    }
+
+    /// Adds `secs` to `stage` and the process's peak resident set, and writes the ledger.
+    fn add(out: &Path, stage: &str, secs: f64) -> Result<()> {
+        let mut c = Self::read(out)?;
+        *c.stages_s.entry(stage.to_string()).or_default() += secs;
+        c.peak_rss_mb = c.peak_rss_mb.max(peak_rss_mb());
+        store::write_json(&Self::path(out), &c)?;
+        Ok(())
+    }
+
+    /// The study's wall time: every stage but `probe` (`gazenav gmd probe`'s extra runs), s.
+    pub fn study_s(&self) -> f64 {
+        self.stages_s
+            .iter()
+            .filter(|(k, _)| k.as_str() != "probe")
+            .map(|(_, v)| v)
+            .sum()
+    }
+}
+
+/// This process's peak resident set, MB (`VmHWM` of `/proc/self/status`); 0 off Linux.
+fn peak_rss_mb() -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find_map(|l| l.strip_prefix("VmHWM:"))
+                .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<f64>().ok())
+        })
+        .map_or(0.0, |kb| kb / 1024.0)
+}
+
+/// What every policy run of a study shares: its recordings, tuples (with the estimated maps),
+/// training indices, θ_max, the centre blob's σ, Table I and the input normalisation.
+struct Prepared {
+    dirs: Vec<PathBuf>,
+    set: TupleSet,
+    train: Vec<usize>,
+    deg: f64,
+    sigma_c: f64,
+    table1: Vec<MapScores>,
+    norm: crate::set::Normalisation,
+}
+
+/// Stages 1–3 of the study (data, tuples, gaze network), each skipped when its result is in
+/// `out`.
+fn prepare(cfg: &StudyConfig, out: &Path, progress: &mut dyn StudyProgress) -> Result<Prepared> {
     // 1. Data.
     let plan = plan_environments(&cfg.env_spec()?);
     progress.stage(&format!("simulating {} recordings", plan.len()));
+    let missing = plan
+        .iter()
+        .any(|p| !out.join("data").join(&p.planned.id).exists());
+    let t = Instant::now();
     let dirs: Vec<PathBuf> =
         gazenav_sim::preset::simulate_dataset(&out.join("data"), &planned(&plan), &mut |_, _| {})?;
+    if missing {
+        Cost::add(out, "simulate", t.elapsed().as_secs_f64())?;
+    }
     // 2. Tuples.
     let tuples = out.join("tuples");
     let mut set = match store::read_set(&tuples)? {
@@ -392,8 +541,10 @@ pub fn run_study(cfg: &StudyConfig, out: &Path, progress: &mut dyn StudyProgress
                 stride: cfg.stride,
                 ..BuildConfig::default()
             };
+            let t = Instant::now();
             let s = build_set(&dirs, &plan, &b, cfg.threads, &|_, _| {})?;
             store::write_set(&tuples, &s)?;
+            Cost::add(out, "tuples", t.elapsed().as_secs_f64())?;
             s
         }
     };
@@ -412,6 +563,7 @@ pub fn run_study(cfg: &StudyConfig, out: &Path, progress: &mut dyn StudyProgress
     let est_path = tuples.join("est_maps.bin");
     let table1_path = gdir.join("table1.json");
     if !est_path.exists() || !table1_path.exists() {
+        let t = Instant::now();
         let dev = Device::flex().autodiff();
         let subset = balanced_subset(&set, &train, cfg.gaze_tuples);
         progress.stage(&format!("gaze network on {} balanced tuples", subset.len()));
@@ -458,6 +610,7 @@ pub fn run_study(cfg: &StudyConfig, out: &Path, progress: &mut dyn StudyProgress
             .collect();
         store::write_json(&table1_path, &t1)?;
         store::write_est_maps(&est_path, &maps)?;
+        Cost::add(out, "gaze_net", t.elapsed().as_secs_f64())?;
     }
     set.est_maps = Some(store::read_est_maps(&est_path, set.len())?);
     let table1: Vec<MapScores> = store::read_json(&table1_path)?;
@@ -465,6 +618,56 @@ pub fn run_study(cfg: &StudyConfig, out: &Path, progress: &mut dyn StudyProgress
     let norm = set.channel_stats(&train);
     // What a deployed policy needs besides its weights (`crate::live`).
     store::write_json(&out.join("norm.json"), &norm)?;
+    Ok(Prepared {
+        dirs,
+        set,
+        train,
+        deg,
+        sigma_c,
+        table1,
+        norm,
+    })
+}
+
+/// Runs (or continues) the study in `out`.
+pub fn run_study(cfg: &StudyConfig, out: &Path, progress: &mut dyn StudyProgress) -> Result<Study> {
+    std::fs::create_dir_all(out).map_err(|e| gazenav_data::DataError::io(out, e))?;
+    let cfg_path = out.join("study.json");
+    if cfg_path.exists() {
+        let saved: StudyConfig = store::read_json(&cfg_path)?;
+        // The seeds are not part of a study's identity: runs of other seeds (e.g. one process
+        // per seed) add to the same folder, and `results.json` reports the seeds asked for.
+        let identity = |c: &StudyConfig| StudyConfig {
+            seeds: vec![],
+            dp_grid: vec![],
+            fractions: vec![],
+            matched_uniform: false,
+            ..c.clone()
+        };
+        let same = identity(&saved) == identity(cfg);
+        if !same {
+            return Err(StudyError::Invalid(format!(
+                "{} holds a study with another configuration (preset {:?}); use another --out",
+                out.display(),
+                saved.preset
+            )));
+        }
+    } else {
+        store::write_json(&cfg_path, cfg)?;
+    }
+    let t_start = Instant::now();
+    let mut ledger = Cost::read(out)?;
+    ledger.invocations += 1;
+    store::write_json(&Cost::path(out), &ledger)?;
+    let Prepared {
+        dirs,
+        set,
+        train,
+        deg,
+        sigma_c,
+        table1,
+        norm,
+    } = prepare(cfg, out, progress)?;
     let ctx = Ctx {
         cfg,
         set: &set,
@@ -474,10 +677,11 @@ pub fn run_study(cfg: &StudyConfig, out: &Path, progress: &mut dyn StudyProgress
         dirs: &dirs,
         out,
     };
+    let recipe = Recipe::study(cfg);
     let mut runs = vec![];
     for &seed in &cfg.seeds {
         for v in table2_variants(sigma_c) {
-            runs.push(ctx.policy(v, seed, &train, 1.0, "", progress)?);
+            runs.push(ctx.policy(v, seed, &train, 1.0, "", &recipe, progress)?);
         }
     }
     // 5. Figures 5 and 6 and Table IV's matched uniform dropout (seed FIGURE_SEED).
@@ -510,7 +714,7 @@ pub fn run_study(cfg: &StudyConfig, out: &Path, progress: &mut dyn StudyProgress
     }
     let mut extra = vec![];
     for (v, f, tag) in figures {
-        extra.push(ctx.policy(v, FIGURE_SEED, &train, f, &tag, progress)?);
+        extra.push(ctx.policy(v, FIGURE_SEED, &train, f, &tag, &recipe, progress)?);
     }
     let references = references(&set, &train, deg);
     let study = Study {
@@ -527,9 +731,92 @@ pub fn run_study(cfg: &StudyConfig, out: &Path, progress: &mut dyn StudyProgress
         },
         references,
         wall_s: t_start.elapsed().as_secs_f64(),
+        // Not in `results.json`: a resumed invocation must write the same results.
+        cost: {
+            Cost::add(out, "policies", 0.0)?;
+            Cost::read(out)?
+        },
     };
     store::write_json(&out.join("results.json"), &study.results_json())?;
     Ok(study)
+}
+
+/// The training probe (`gazenav gmd probe`): trains the Table II policies named `labels` (e.g.
+/// `no_gaze`, `gaze_dropout-real`) of the study in `out` by `recipe` for each seed, into
+/// `runs/LABEL{recipe.tag()}/seed-S` (resumable like the study's runs), on the study's own data,
+/// gaze maps and normalisation. It asks why a policy does not beat zero steering: whether the
+/// loss, the training budget or the inputs are what limits it.
+pub fn run_probe(
+    out: &Path,
+    labels: &[String],
+    seeds: &[u64],
+    recipe: &Recipe,
+    progress: &mut dyn StudyProgress,
+) -> Result<Vec<RunResult>> {
+    let cfg_path = out.join("study.json");
+    if !cfg_path.exists() {
+        return Err(StudyError::Invalid(format!(
+            "{} holds no study (no study.json); run `gazenav gmd study --out` first",
+            out.display()
+        )));
+    }
+    let cfg: StudyConfig = store::read_json(&cfg_path)?;
+    let p = prepare(&cfg, out, progress)?;
+    let variants = table2_variants(p.sigma_c);
+    let chosen: Vec<Variant> = labels
+        .iter()
+        .map(|l| {
+            variants
+                .iter()
+                .find(|v| v.label() == *l)
+                .copied()
+                .ok_or_else(|| {
+                    let known: Vec<String> = variants.iter().map(Variant::label).collect();
+                    StudyError::Invalid(format!(
+                        "unknown policy {l:?} (one of {})",
+                        known.join(", ")
+                    ))
+                })
+        })
+        .collect::<Result<_>>()?;
+    let ctx = Ctx {
+        cfg: &cfg,
+        set: &p.set,
+        val: p.set.indices(Split::Validation),
+        norm: p.norm,
+        deg: p.deg,
+        dirs: &p.dirs,
+        out,
+    };
+    let mut runs = vec![];
+    for &seed in seeds {
+        for v in &chosen {
+            runs.push(ctx.policy(*v, seed, &p.train, 1.0, &recipe.tag(), recipe, progress)?);
+        }
+    }
+    Ok(runs)
+}
+
+/// Zero steering's MAE split like [`ErrorBreakdown`], by split (the probe's reference).
+pub fn zero_breakdown(out: &Path) -> Result<BTreeMap<String, ErrorBreakdown>> {
+    let cfg: StudyConfig = store::read_json(&out.join("study.json"))?;
+    let set = store::read_set(&out.join("tuples"))?.ok_or_else(|| {
+        StudyError::Invalid(format!("{} holds no tuples", out.join("tuples").display()))
+    })?;
+    let plan = plan_environments(&cfg.env_spec()?);
+    let dirs =
+        gazenav_sim::preset::simulate_dataset(&out.join("data"), &planned(&plan), &mut |_, _| {})?;
+    let deg = theta_max_deg(&dirs[0])?;
+    let mut m = BTreeMap::new();
+    for s in [Split::Train, Split::Validation, Split::Seen, Split::Unseen] {
+        let idx = set.indices(s);
+        let zero = vec![0.0f32; idx.len()];
+        m.insert(
+            s.name().to_string(),
+            ErrorBreakdown::of(&set, &idx, &zero, deg),
+        );
+    }
+    Ok(m)
 }
 
 /// Grad-CAM mass on pedestrians over tuples `idx` (masks from each recording's instances).
@@ -609,8 +896,10 @@ struct Ctx<'a> {
 
 impl Ctx<'_> {
     /// Trains (or reads back) one policy: `fraction` of the training tuples (evenly spaced) for
-    /// `epochs / fraction` epochs (a fixed number of optimiser steps), then MAE by split, MC
-    /// dropout and Grad-CAM. The run folder is `runs/LABEL{tag}/seed-S`.
+    /// `recipe.epochs / fraction` epochs (a fixed number of optimiser steps), then MAE by split
+    /// (and on evenly spaced training tuples), MC dropout and Grad-CAM. The run folder is
+    /// `runs/LABEL{tag}/seed-S`.
+    #[allow(clippy::too_many_arguments)]
     fn policy(
         &self,
         v: Variant,
@@ -618,6 +907,7 @@ impl Ctx<'_> {
         train: &[usize],
         fraction: f64,
         tag: &str,
+        recipe: &Recipe,
         progress: &mut dyn StudyProgress,
     ) -> Result<RunResult> {
         let (cfg, set, norm, deg) = (self.cfg, self.set, self.norm, self.deg);
@@ -634,7 +924,7 @@ impl Ctx<'_> {
         progress.stage(&format!("{label} seed {seed}"));
         let t0 = Instant::now();
         let n = ((train.len() as f64 * fraction).round() as usize).clamp(1, train.len());
-        let epochs = ((cfg.epochs as f64 / fraction).round() as usize).max(1);
+        let epochs = ((recipe.epochs as f64 / fraction).round() as usize).max(1);
         let task = PilotTask {
             set,
             train: spaced(train, n),
@@ -644,13 +934,17 @@ impl Ctx<'_> {
             batch_size: cfg.batch,
             branches: cfg.branches,
             deg_per_unit: deg,
+            loss: recipe.loss,
         };
         let fc = FitConfig {
             schedule: Schedule::Constant,
             weight_decay: 0.0,
             clip: f64::INFINITY,
             seed,
-            checkpoints: Checkpoints::default(),
+            checkpoints: Checkpoints {
+                best_by: recipe.best_on_validation.then(|| "mae_deg".to_string()),
+                ..Checkpoints::default()
+            },
             ..FitConfig::new(epochs, cfg.lr)
         };
         let dev = Device::flex().autodiff();
@@ -667,6 +961,10 @@ impl Ctx<'_> {
             &dev,
             progress,
         )?;
+        let m = match best_model(&dir.join("ckpt")).filter(|_| recipe.best_on_validation) {
+            Some(p) => load_model(m, &p)?,
+            None => m,
+        };
         let mut cam = BTreeMap::new();
         for s in [Split::Seen, Split::Unseen] {
             let idx = spaced(&set.indices(s), cfg.eval_tuples);
@@ -677,14 +975,25 @@ impl Ctx<'_> {
         let inner = Device::flex();
         let mut mae = BTreeMap::new();
         let mut mc = BTreeMap::new();
+        let mut by_label = BTreeMap::new();
+        // The training tuples (as many as the validation split holds, evenly spaced): whether
+        // the policy fits what it was trained on at all.
+        let fitted = spaced(train, self.val.len().max(cfg.eval_tuples));
+        let pass = gazenav_models::DropoutPass::Expectation;
+        let p = predict(&m, &v, set, &fitted, &norm, pass, 256, &inner);
+        mae.insert("train".to_string(), mae_deg(set, &fitted, &p, deg));
+        by_label.insert(
+            "train".to_string(),
+            ErrorBreakdown::of(set, &fitted, &p, deg),
+        );
         for s in [Split::Validation, Split::Seen, Split::Unseen] {
             let idx = set.indices(s);
             if idx.is_empty() {
                 continue;
             }
-            let pass = gazenav_models::DropoutPass::Expectation;
             let p = predict(&m, &v, set, &idx, &norm, pass, 256, &inner);
             mae.insert(s.name().to_string(), mae_deg(set, &idx, &p, deg));
+            by_label.insert(s.name().to_string(), ErrorBreakdown::of(set, &idx, &p, deg));
             let has_dropout = !matches!(v.kind, ModelKind::NoGaze | ModelKind::GazeInput);
             if has_dropout && s != Split::Validation {
                 inner.seed(seed ^ 0x5EED);
@@ -702,8 +1011,16 @@ impl Ctx<'_> {
             train_fraction: fraction,
             epochs,
             cam,
+            recipe: (*recipe != Recipe::study(cfg)).then(|| recipe.clone()),
+            mae_by_label: by_label,
         };
         store::write_json(&rp, &r)?;
+        let stage = if r.recipe.is_some() {
+            "probe"
+        } else {
+            "policies"
+        };
+        Cost::add(self.out, stage, r.train_s)?;
         // Read back: serde_json's float parsing is not an exact round trip, and a resumed
         // study reads every result from its file.
         Ok(store::read_json(&rp)?)
@@ -822,6 +1139,9 @@ pub struct Study {
     pub references: BTreeMap<String, BTreeMap<String, f64>>,
     /// Wall time of this invocation, s.
     pub wall_s: f64,
+    /// What the whole study has cost, over every invocation (`OUT/cost.json`).
+    #[serde(default)]
+    pub cost: Cost,
 }
 
 fn mean_sd(v: &[f64]) -> (f64, f64) {

@@ -1,6 +1,6 @@
 //! Training and evaluation on a constructed set: a bright square whose column sets the label.
 
-use crate::policy::{predict, BranchedPilot, PilotTask};
+use crate::policy::{predict, BranchedPilot, PilotLoss, PilotTask};
 use crate::set::{Split, TupleMeta, TupleSet, CROP_H, CROP_PX, CROP_W};
 use crate::uncertainty::mc_dropout;
 use crate::variant::{GazeSource, ModelKind, Variant};
@@ -62,6 +62,7 @@ fn task<'a>(set: &'a TupleSet, variant: Variant, branches: usize) -> PilotTask<'
         batch_size: 16,
         branches,
         deg_per_unit: 21.0,
+        loss: PilotLoss::Mse,
     }
 }
 
@@ -243,4 +244,25 @@ fn the_gaze_network_trains_two_optimisers_and_resumes_exactly() {
     let maps = estimate_maps(&m.g.valid(), &pc, &set, &[0, 1], 2, &Device::flex());
     assert_eq!(maps.len(), 2);
     assert_eq!(maps[0].len(), CROP_PX);
+}
+
+#[test]
+fn the_losses_are_mse_l1_and_huber_by_hand() {
+    let dev = Device::flex();
+    let e = [-0.5f32, -0.05, 0.0, 0.02, 0.3];
+    let t = || burn::tensor::Tensor::<1>::from_floats(e.as_slice(), &dev).reshape([5, 1]);
+    let got = |l: PilotLoss| gazenav_engine::scalar(&l.sum(t()));
+    let mse: f64 = e.iter().map(|&x| (x as f64).powi(2)).sum();
+    let l1: f64 = e.iter().map(|&x| (x as f64).abs()).sum();
+    // δ = 0.1: quadratic for −0.05, 0, 0.02; linear δ(|e| − δ/2) for −0.5 and 0.3.
+    let huber = 0.5 * (0.05f64.powi(2) + 0.02f64.powi(2)) + 0.1 * (0.5 - 0.05) + 0.1 * (0.3 - 0.05);
+    assert!((got(PilotLoss::Mse) - mse).abs() < 1e-6);
+    assert!((got(PilotLoss::L1) - l1).abs() < 1e-6);
+    assert!((got(PilotLoss::Huber { delta: 0.1 }) - huber).abs() < 1e-6);
+    assert_eq!(
+        "huber0.1".parse::<PilotLoss>(),
+        Ok(PilotLoss::Huber { delta: 0.1 })
+    );
+    assert_eq!("l1".parse::<PilotLoss>(), Ok(PilotLoss::L1));
+    assert!("huber0".parse::<PilotLoss>().is_err() && "mae".parse::<PilotLoss>().is_err());
 }

@@ -54,6 +54,54 @@ fn the_tiny_study_fills_every_table_and_resumes_to_the_same_results() {
     assert!(!log2.0.iter().any(|l| l.contains("epoch")), "{:?}", log2.0);
     let again = std::fs::read_to_string(d.path().join("results.json")).unwrap();
     assert!(again == first, "results.json changed on resume");
+    // The cost ledger: every stage timed once, the resumed invocation added no stage time.
+    let cost = gazenav_gmd::study::Cost::read(d.path()).unwrap();
+    for stage in ["simulate", "tuples", "gaze_net", "policies"] {
+        assert!(cost.stages_s[stage] > 0.0, "{stage}: {cost:?}");
+    }
+    assert_eq!(cost.invocations, 2);
+    assert!(cost.peak_rss_mb > 10.0, "{cost:?}");
+    let policies: f64 = s.runs.iter().chain(&s.figures).map(|r| r.train_s).sum();
+    assert!(
+        (cost.stages_s["policies"] - policies).abs() < 1e-6,
+        "{cost:?}"
+    );
+    // The probe: another recipe into its own runs, counted apart from the study's time.
+    let recipe = gazenav_gmd::study::Recipe {
+        loss: gazenav_gmd::PilotLoss::L1,
+        epochs: 2,
+        best_on_validation: true,
+    };
+    let runs = gazenav_gmd::study::run_probe(
+        d.path(),
+        &["no_gaze".to_string()],
+        &[0],
+        &recipe,
+        &mut Log(vec![]),
+    )
+    .unwrap();
+    assert_eq!(runs[0].recipe.as_ref(), Some(&recipe));
+    assert!(d
+        .path()
+        .join("runs/no_gaze-l1-e2-best/seed-0/result.json")
+        .exists());
+    for split in ["train", "seen", "unseen"] {
+        let b = runs[0].mae_by_label[split];
+        let n = (b.n_quiet + b.n_turn) as f64;
+        let mae = (b.quiet_deg * b.n_quiet as f64 + b.turn_deg * b.n_turn as f64) / n;
+        assert!(
+            (mae - runs[0].mae_deg[split]).abs() < 1e-6,
+            "{split}: {b:?}"
+        );
+    }
+    let after = gazenav_gmd::study::Cost::read(d.path()).unwrap();
+    assert!(after.stages_s["probe"] > 0.0);
+    assert_eq!(after.study_s(), cost.study_s());
+    let e =
+        gazenav_gmd::study::run_probe(d.path(), &["nope".into()], &[0], &recipe, &mut Log(vec![]))
+            .unwrap_err()
+            .to_string();
+    assert!(e.contains("unknown policy") && e.contains("no_gaze"), "{e}");
     // Fig. 7's panels: a row per tuple, the crop and one column per run.
     let labels = ["no_gaze".to_string(), "gaze_dropout-estimated".to_string()];
     let png = gazenav_gmd::study::gradcam_figure(&cfg, d.path(), &labels, 3).unwrap();
