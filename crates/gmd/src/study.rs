@@ -1145,14 +1145,8 @@ pub struct Study {
 }
 
 fn mean_sd(v: &[f64]) -> (f64, f64) {
-    let n = v.len() as f64;
-    let m = v.iter().sum::<f64>() / n.max(1.0);
-    let sd = if v.len() > 1 {
-        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
-    } else {
-        0.0
-    };
-    (m, sd)
+    let m = gazenav_data::MeanSd::of(v);
+    (m.mean, m.sd)
 }
 
 /// One Table II row: the policy, the split, and (seed, MAE in degrees) in seed order.

@@ -194,28 +194,8 @@ impl Cell {
     }
 }
 
-/// Mean and sample standard deviation.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct MeanSd {
-    /// Arithmetic mean over the values.
-    pub mean: f64,
-    /// Sample standard deviation (n − 1; 0 for one value).
-    pub sd: f64,
-}
-
-impl MeanSd {
-    /// Of `v` (NaN mean when empty).
-    pub fn of(v: &[f64]) -> MeanSd {
-        let n = v.len() as f64;
-        let mean = v.iter().sum::<f64>() / n;
-        let sd = if v.len() > 1 {
-            (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
-        } else {
-            0.0
-        };
-        MeanSd { mean, sd }
-    }
-}
+/// Mean and sample standard deviation (one definition for every table: `gazenav-data`'s).
+pub use gazenav_data::MeanSd;
 
 /// Exact two-sided sign-flip permutation p-value of the mean of paired differences `d`: the
 /// share of the 2ⁿ sign patterns whose |mean| is at least the observed one (n ≤ 20).

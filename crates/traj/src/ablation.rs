@@ -151,31 +151,8 @@ impl AblationConfig {
     }
 }
 
-/// Mean and standard deviation over seeds.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct MeanSd {
-    /// Mean.
-    pub mean: f64,
-    /// Sample standard deviation (0 with one seed).
-    pub sd: f64,
-}
-
-impl MeanSd {
-    /// Of `v`.
-    pub fn of(v: &[f64]) -> MeanSd {
-        let n = v.len().max(1) as f64;
-        let mean = v.iter().sum::<f64>() / n;
-        let var = if v.len() > 1 {
-            v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)
-        } else {
-            0.0
-        };
-        MeanSd {
-            mean,
-            sd: var.sqrt(),
-        }
-    }
-}
+/// Mean and standard deviation over seeds (`gazenav-data`'s, as every table's).
+pub use gazenav_data::MeanSd;
 
 /// One run's test result.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

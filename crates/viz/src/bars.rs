@@ -20,14 +20,8 @@ pub struct Bar {
 
 /// Mean and sample standard deviation (0 for fewer than two values).
 fn mean_sd(v: &[f64]) -> (f64, f64) {
-    let n = v.len() as f64;
-    let m = v.iter().sum::<f64>() / n;
-    let sd = if v.len() > 1 {
-        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
-    } else {
-        0.0
-    };
-    (m, sd)
+    let m = gazenav_data::MeanSd::of(v);
+    (m.mean, m.sd)
 }
 
 /// Draws `bars` (left to right) under `title` with y-axis label `y_label`, as PNG and SVG.
