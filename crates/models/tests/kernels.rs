@@ -1,0 +1,404 @@
+//! The CPU kernels gazenav carries in its vendored burn-flex (issue 14, `docs/upstream.md`),
+//! each against Burn's generic implementation and an independent f64 loop:
+//!
+//! - depthwise convolution weight and input gradients (direct kernels) and the pointwise (1×1)
+//!   weight gradient (batched GEMM), against burn-backend's generic `conv2d_weight_backward` /
+//!   `conv2d_x_backward` (reproduced in `burn_flex::ops::conv_backward` as the fallback) on
+//!   shapes with stride 2, padding (symmetric and asymmetric), dilation, a channel multiplier,
+//!   batch > 1 and odd sizes; the largest difference is asserted (values stated at each test);
+//! - vectorised exp and sigmoid (and the sigmoid backward), against f64 references on
+//!   contiguous, transposed and sliced tensors, below and above the parallel threshold;
+//! - determinism: every kernel gives bit-identical results on a 1-thread and a 2-thread rayon
+//!   pool.
+
+use burn_backend::ops::{ActivationOps, ConvOptions, FloatTensorOps, ModuleOps};
+use burn_backend::Slice;
+use burn_backend::TensorData;
+use burn_flex::ops::conv_backward::{conv2d_weight_backward_generic, conv2d_x_backward_generic};
+use burn_flex::{Flex, FlexTensor};
+
+/// Deterministic values in [-1, 1) (a 64-bit LCG), so the test needs no RNG state.
+fn values(n: usize, seed: u64) -> Vec<f32> {
+    let mut s = seed
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
+    (0..n)
+        .map(|_| {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((s >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
+        })
+        .collect()
+}
+
+fn tensor(shape: &[usize], seed: u64) -> FlexTensor {
+    let n = shape.iter().product();
+    FlexTensor::from_data(TensorData::new(values(n, seed), shape.to_vec()))
+}
+
+fn vec_of(t: FlexTensor) -> Vec<f32> {
+    t.into_data().try_into_vec::<f32>().unwrap()
+}
+
+fn shape_of(t: &FlexTensor) -> Vec<usize> {
+    t.layout().shape().to_vec()
+}
+
+fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max)
+}
+
+/// One convolution: input `[b, c_in, h, w]`, weight `[c_out, c_in / groups, k_h, k_w]`.
+struct Case {
+    x: [usize; 4],
+    c_out: usize,
+    k: [usize; 2],
+    stride: [usize; 2],
+    padding: [(usize, usize); 2],
+    dilation: [usize; 2],
+    groups: usize,
+}
+
+impl Case {
+    fn options(&self) -> ConvOptions<2> {
+        ConvOptions::new_with_padding(self.stride, self.padding, self.dilation, self.groups)
+    }
+    fn out_size(&self) -> [usize; 2] {
+        let o = |i: usize| {
+            let span = self.dilation[i] * (self.k[i] - 1) + 1;
+            (self.x[2 + i] + self.padding[i].0 + self.padding[i].1 - span) / self.stride[i] + 1
+        };
+        [o(0), o(1)]
+    }
+    /// Input, weight and output gradient.
+    fn tensors(&self, seed: u64) -> (FlexTensor, FlexTensor, FlexTensor) {
+        let [oh, ow] = self.out_size();
+        let x = tensor(&self.x, seed);
+        let w = tensor(
+            &[self.c_out, self.x[1] / self.groups, self.k[0], self.k[1]],
+            seed + 1,
+        );
+        let dy = tensor(&[self.x[0], self.c_out, oh, ow], seed + 2);
+        (x, w, dy)
+    }
+}
+
+/// Straightforward f64 weight and input gradients of a grouped convolution, for reference.
+fn naive_grads(case: &Case, x: &[f32], w: &[f32], dy: &[f32]) -> (Vec<f32>, Vec<f32>) {
+    let [b_n, c_in, h, wd] = case.x;
+    let [oh_n, ow_n] = case.out_size();
+    let (c_out, g) = (case.c_out, case.groups);
+    let (cpg, opg) = (c_in / g, c_out / g);
+    let [kh_n, kw_n] = case.k;
+    let mut dw = vec![0.0f64; c_out * cpg * kh_n * kw_n];
+    let mut dx = vec![0.0f64; x.len()];
+    for b in 0..b_n {
+        for co in 0..c_out {
+            let grp = co / opg;
+            for oh in 0..oh_n {
+                for ow in 0..ow_n {
+                    let gy = dy[((b * c_out + co) * oh_n + oh) * ow_n + ow] as f64;
+                    for cl in 0..cpg {
+                        let ci = grp * cpg + cl;
+                        for kh in 0..kh_n {
+                            let ih = (oh * case.stride[0] + kh * case.dilation[0]) as isize
+                                - case.padding[0].0 as isize;
+                            if ih < 0 || ih >= h as isize {
+                                continue;
+                            }
+                            for kw in 0..kw_n {
+                                let iw = (ow * case.stride[1] + kw * case.dilation[1]) as isize
+                                    - case.padding[1].0 as isize;
+                                if iw < 0 || iw >= wd as isize {
+                                    continue;
+                                }
+                                let xi = ((b * c_in + ci) * h + ih as usize) * wd + iw as usize;
+                                let wi = ((co * cpg + cl) * kh_n + kh) * kw_n + kw;
+                                dw[wi] += gy * x[xi] as f64;
+                                dx[xi] += gy * w[wi] as f64;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let f = |v: Vec<f64>| v.into_iter().map(|x| x as f32).collect();
+    (f(dw), f(dx))
+}
+
+/// Fast (the backend's `conv2d_*_backward`) vs Burn's generic vs the f64 loop; returns the
+/// largest differences (fast vs generic, fast vs f64) for the weight and input gradients.
+fn check(case: &Case, seed: u64) -> [f32; 4] {
+    let (x, w, dy) = case.tensors(seed);
+    let opts = case.options();
+    let dw_fast = Flex::conv2d_weight_backward(x.clone(), w.clone(), dy.clone(), opts.clone());
+    let dw_gen = conv2d_weight_backward_generic(x.clone(), w.clone(), dy.clone(), opts.clone());
+    let dx_fast = Flex::conv2d_x_backward(x.clone(), w.clone(), dy.clone(), opts.clone());
+    let dx_gen = conv2d_x_backward_generic(x.clone(), w.clone(), dy.clone(), opts);
+    assert_eq!(shape_of(&dw_fast), shape_of(&w));
+    assert_eq!(shape_of(&dw_gen), shape_of(&w));
+    assert_eq!(shape_of(&dx_fast), shape_of(&x));
+    assert_eq!(shape_of(&dx_gen), shape_of(&x));
+    let (dw_ref, dx_ref) = naive_grads(case, &vec_of(x), &vec_of(w), &vec_of(dy));
+    let (dw_fast, dw_gen) = (vec_of(dw_fast), vec_of(dw_gen));
+    let (dx_fast, dx_gen) = (vec_of(dx_fast), vec_of(dx_gen));
+    // The generic path itself must agree with the f64 loop (it is the reference).
+    assert!(max_abs_diff(&dw_gen, &dw_ref) < 1e-3);
+    assert!(max_abs_diff(&dx_gen, &dx_ref) < 1e-3);
+    [
+        max_abs_diff(&dw_fast, &dw_gen),
+        max_abs_diff(&dw_fast, &dw_ref),
+        max_abs_diff(&dx_fast, &dx_gen),
+        max_abs_diff(&dx_fast, &dx_ref),
+    ]
+}
+
+fn sym(p: usize) -> [(usize, usize); 2] {
+    [(p, p), (p, p)]
+}
+
+/// Depthwise cases: EfficientNet's 3×3 and 5×5 with stride 1 and 2 and "same" padding, an
+/// unpadded odd map, dilation 2 with a channel multiplier of 2, TF-style asymmetric padding,
+/// and one large enough for the parallel path.
+fn depthwise_cases() -> Vec<Case> {
+    let dw = |x: [usize; 4], m: usize, k: usize, s: usize, padding, d: usize| Case {
+        x,
+        c_out: x[1] * m,
+        k: [k, k],
+        stride: [s, s],
+        padding,
+        dilation: [d, d],
+        groups: x[1],
+    };
+    vec![
+        dw([2, 8, 9, 11], 1, 3, 1, sym(1), 1),
+        dw([3, 6, 10, 13], 1, 5, 2, sym(2), 1),
+        dw([1, 5, 7, 7], 1, 3, 2, sym(0), 1),
+        dw([2, 4, 8, 9], 2, 3, 1, sym(2), 2),
+        dw([2, 3, 8, 8], 1, 3, 2, [(0, 1), (1, 0)], 1),
+        dw([4, 32, 17, 23], 1, 5, 1, sym(2), 1),
+        dw([5, 24, 16, 21], 1, 3, 2, sym(1), 1),
+    ]
+}
+
+/// Pointwise cases: odd batch (uneven batch chunks), a 1×1 map, and one large enough for
+/// the parallel path.
+fn pointwise_cases() -> Vec<Case> {
+    let pw = |x: [usize; 4], c_out: usize| Case {
+        x,
+        c_out,
+        k: [1, 1],
+        stride: [1, 1],
+        padding: sym(0),
+        dilation: [1, 1],
+        groups: 1,
+    };
+    vec![
+        pw([2, 8, 5, 7], 12),
+        pw([9, 16, 6, 6], 24),
+        pw([1, 3, 1, 1], 2),
+        pw([64, 32, 4, 5], 48),
+        pw([13, 40, 3, 7], 11),
+    ]
+}
+
+/// Largest differences over all depthwise cases (measured): weight gradient vs generic 6.9e-5
+/// and vs the f64 loop 3.8e-6 — the generic path sums each tap's 4·17·23 products in f32, the
+/// new kernel rows in f64, so it is the closer of the two; input gradient vs generic 7.2e-7
+/// (bit-identical except with the channel multiplier, where the taps are summed in another
+/// order) and vs f64 1.4e-6. Asserted: weight gradient vs generic < 1e-4, the rest < 1e-5.
+#[test]
+fn depthwise_gradients_match_generic() {
+    let mut worst = [0.0f32; 4];
+    for (i, case) in depthwise_cases().iter().enumerate() {
+        let d = check(case, 100 + i as u64);
+        println!("depthwise case {i}: dW vs generic {:.2e}, vs f64 {:.2e}; dX vs generic {:.2e}, vs f64 {:.2e}", d[0], d[1], d[2], d[3]);
+        for (w, v) in worst.iter_mut().zip(d) {
+            *w = w.max(v);
+        }
+    }
+    println!("depthwise worst: {worst:?}");
+    assert!(worst[0] < 1e-4, "{worst:?}");
+    assert!(worst[1..].iter().all(|&d| d < 1e-5), "{worst:?}");
+}
+
+/// Largest differences over all pointwise cases (measured): weight gradient vs generic 1.2e-5
+/// and vs the f64 loop 1.1e-5 (f32 GEMMs over up to 64·4·5 = 1280 products each; asserted
+/// < 5e-5). The input gradient of a 1×1 convolution keeps the generic path (already a GEMM):
+/// asserted identical to it.
+#[test]
+fn pointwise_weight_gradient_matches_generic() {
+    let mut worst = [0.0f32; 4];
+    for (i, case) in pointwise_cases().iter().enumerate() {
+        let d = check(case, 200 + i as u64);
+        println!("pointwise case {i}: dW vs generic {:.2e}, vs f64 {:.2e}; dX vs generic {:.2e}, vs f64 {:.2e}", d[0], d[1], d[2], d[3]);
+        assert_eq!(d[2], 0.0, "1×1 input gradient should be the generic path");
+        for (w, v) in worst.iter_mut().zip(d) {
+            *w = w.max(v);
+        }
+    }
+    println!("pointwise worst: {worst:?}");
+    assert!(worst.iter().all(|&d| d < 5e-5), "{worst:?}");
+}
+
+/// Shapes without a fast path (grouped with 2 channels per group, strided or padded 1×1)
+/// take the generic path: results identical to it.
+#[test]
+fn other_convolutions_fall_back_to_generic() {
+    let cases = [
+        Case {
+            x: [2, 4, 7, 8],
+            c_out: 6,
+            k: [3, 3],
+            stride: [1, 1],
+            padding: sym(1),
+            dilation: [1, 1],
+            groups: 2,
+        },
+        Case {
+            x: [2, 4, 7, 8],
+            c_out: 6,
+            k: [1, 1],
+            stride: [2, 2],
+            padding: sym(0),
+            dilation: [1, 1],
+            groups: 1,
+        },
+        Case {
+            x: [2, 4, 7, 8],
+            c_out: 6,
+            k: [1, 1],
+            stride: [1, 1],
+            padding: sym(1),
+            dilation: [1, 1],
+            groups: 1,
+        },
+    ];
+    for (i, case) in cases.iter().enumerate() {
+        let d = check(case, 300 + i as u64);
+        assert_eq!((d[0], d[2]), (0.0, 0.0), "case {i}");
+    }
+}
+
+/// Bitwise equality of every new kernel on a 1-thread and a 2-thread pool (shapes above the
+/// parallel thresholds).
+#[test]
+fn kernels_do_not_depend_on_thread_count() {
+    let run = || {
+        let mut out = Vec::new();
+        for case in [&depthwise_cases()[5], &pointwise_cases()[3]] {
+            let (x, w, dy) = case.tensors(7);
+            let o = case.options();
+            out.push(vec_of(Flex::conv2d_weight_backward(
+                x.clone(),
+                w.clone(),
+                dy.clone(),
+                o.clone(),
+            )));
+            out.push(vec_of(Flex::conv2d_x_backward(x, w, dy, o)));
+        }
+        let t = tensor(&[300_000], 9);
+        out.push(vec_of(Flex::float_exp(t.clone())));
+        out.push(vec_of(Flex::sigmoid(t)));
+        out
+    };
+    let pool = |n| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .unwrap()
+    };
+    let one = pool(1).install(run);
+    let two = pool(2).install(run);
+    for (a, b) in one.iter().zip(&two) {
+        assert!(a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits()));
+    }
+}
+
+/// Largest error of `got[i]` against `f(input[i])` evaluated in f64, relative to the
+/// reference when `relative`. Not inlined: rustc 1.95's LLVM crashed (SIGSEGV in
+/// `SelectionDAG::getNode`) compiling this comparison loop inlined into the test with f32 `exp`.
+#[inline(never)]
+fn max_err(input: &[f32], got: &[f32], f: fn(f64) -> f64, relative: bool) -> f64 {
+    input
+        .iter()
+        .zip(got)
+        .map(|(&x, &g)| {
+            let want = f(x as f64);
+            let err = (g as f64 - want).abs();
+            if relative {
+                err / want.abs().max(1e-300)
+            } else {
+                err
+            }
+        })
+        .fold(0.0, f64::max)
+}
+
+/// exp and sigmoid: contiguous (in place), shared (allocating), transposed (storage order)
+/// and sliced (offset view) inputs, small and above the parallel threshold, against f64:
+/// largest relative error of exp 8.1e-8 (asserted < 4e-7, about 3 ulp), absolute error of
+/// sigmoid 8.9e-8 (asserted < 2e-7) (measured).
+#[test]
+fn exp_and_sigmoid_match_scalar_reference() {
+    for &n in &[1000usize, 300_000] {
+        let rows = 100;
+        let t = FlexTensor::from_data(TensorData::new(
+            values(n, n as u64)
+                .iter()
+                .map(|v| v * 30.0)
+                .collect::<Vec<_>>(),
+            vec![rows, n / rows],
+        ));
+        let variants: Vec<FlexTensor> = vec![
+            t.clone(),
+            Flex::float_swap_dims(t.clone(), 0, 1),
+            Flex::float_slice(
+                t.clone(),
+                &[Slice::from(3..rows - 5), Slice::from(1..n / rows)],
+            ),
+        ];
+        for v in variants {
+            let input = vec_of(v.clone());
+            let exp = vec_of(Flex::float_exp(v.clone()));
+            let sig = vec_of(Flex::sigmoid(v.clone()));
+            let worst = (
+                max_err(&input, &exp, f64::exp, true),
+                max_err(&input, &sig, |x| 1.0 / (1.0 + (-x).exp()), false),
+            );
+            println!(
+                "n {n}: exp max relative error {:.2e}, sigmoid max error {:.2e}",
+                worst.0, worst.1
+            );
+            assert!(worst.0 < 4e-7 && worst.1 < 2e-7, "n {n}: {worst:?}");
+            // The unique, contiguous case ran in place: the same values.
+            let mut consumed = vec_of(Flex::float_exp(FlexTensor::from_data(TensorData::new(
+                input.clone(),
+                vec![input.len()],
+            ))));
+            consumed.truncate(exp.len());
+            assert_eq!(consumed, exp);
+        }
+    }
+}
+
+/// The sigmoid backward `g·s·(1 − s)`, in place and parallel, equals the formula.
+#[test]
+fn sigmoid_backward_matches_formula() {
+    for &n in &[777usize, 200_000] {
+        let s: Vec<f32> = values(n, 1).iter().map(|v| 0.5 + 0.5 * v).collect();
+        let g = values(n, 2);
+        let out = vec_of(Flex::sigmoid_backward(
+            FlexTensor::from_data(TensorData::new(s.clone(), vec![n])),
+            FlexTensor::from_data(TensorData::new(g.clone(), vec![n])),
+        ));
+        let want: Vec<f32> = s.iter().zip(&g).map(|(&s, &g)| g * s * (1.0 - s)).collect();
+        assert_eq!(out, want);
+    }
+}
