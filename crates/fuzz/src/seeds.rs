@@ -35,6 +35,7 @@ pub fn for_target(name: &str, data: &Path) -> Vec<Vec<u8>> {
             b"timestamp,x,y,z\n0,1,2,0\n100,1.1,2.1,0\n".to_vec(),
         ],
         "coco_rle" => coco(),
+        "coco_keypoints" => keypoints(),
         "mot" => vec![
             lines(&data.join("mot15/TUD-Campus/det/det.txt"), 20),
             lines(&data.join("mot15/TUD-Campus/gt/gt.txt"), 20),
@@ -156,6 +157,35 @@ fn coco() -> Vec<Vec<u8>> {
     vec![
         dataset.to_string().into_bytes(),
         results.to_string().into_bytes(),
+    ]
+}
+
+/// Person keypoints in the two layouts pose estimators write: a results list with a PoseTrack
+/// `track_id` (as gazenav's simulator writes `keypoints.json`) and a dataset dict whose images
+/// name their frames, one annotation without keypoints among them.
+fn keypoints() -> Vec<Vec<u8>> {
+    let kp: Vec<f64> = (0..17)
+        .flat_map(|j| {
+            [
+                40.0 + j as f64,
+                20.0 + 3.0 * j as f64,
+                [2.0, 1.0, 0.0][j % 3],
+            ]
+        })
+        .collect();
+    let results = serde_json::json!([
+        {"image_id": 3, "category_id": 1, "keypoints": kp, "score": 0.87, "bbox": [30, 10, 40, 60], "track_id": 5},
+        {"image_id": 4, "category_id": 1, "keypoints": kp, "score": 0.42}
+    ]);
+    let dataset = serde_json::json!({
+        "images": [{"id": 11, "file_name": "scene_000012.png", "frame_index": 12}],
+        "annotations": [
+            {"id": 1, "image_id": 11, "category_id": 1, "keypoints": kp, "num_keypoints": 12, "bbox": [30, 10, 40, 60]},
+            {"id": 2, "image_id": 11, "category_id": 1, "bbox": [0, 0, 4, 4]}]
+    });
+    vec![
+        results.to_string().into_bytes(),
+        dataset.to_string().into_bytes(),
     ]
 }
 

@@ -46,6 +46,11 @@ pub const TARGETS: &[Target] = &[
         run: coco_rle,
     },
     Target {
+        name: "coco_keypoints",
+        files: &[],
+        run: coco_keypoints,
+    },
+    Target {
         name: "mot",
         files: &[],
         run: mot,
@@ -205,6 +210,35 @@ pub fn coco_rle(s: &mut Scratch, data: &[u8]) -> Outcome {
         }
     }
     first
+}
+
+/// COCO-17 person keypoints: a recording's `keypoints.json` as `Recording::keypoints` reads it,
+/// and `gazenav import coco`'s keypoint path matched by index and by timestamp to 300 frames at
+/// 30 Hz; every accepted pose is written back as a results entry, as the recording writer does.
+pub fn coco_keypoints(s: &mut Scratch, data: &[u8]) -> Outcome {
+    let p = s.file("keypoints.json", data);
+    let own = gazenav_data::keypoints::read_keypoints_file(&p).map_err(err);
+    if let Ok(Some(poses)) = &own {
+        for pose in poses {
+            std::hint::black_box(pose.to_result_json());
+        }
+    }
+    let frames: Vec<FrameStamp> = (0..300)
+        .map(|i| FrameStamp {
+            index: i,
+            t_ns: i64::from(i) * 33_333_333,
+        })
+        .collect();
+    for m in [coco::FrameMatch::Index, coco::FrameMatch::Timestamp] {
+        let mut c = coco::CocoImport::new(&p);
+        c.matching = m;
+        if let Ok(per_frame) = c.read_keypoints(&frames) {
+            for pose in per_frame.values().flatten() {
+                std::hint::black_box(pose.count_above(0.2));
+            }
+        }
+    }
+    own.map(drop)
 }
 
 /// MOTChallenge detections, ground truth and tracker results.
