@@ -358,4 +358,18 @@ fn print_tables(s: &Study) {
         let parts: Vec<String> = m.iter().map(|(k, v)| format!("{k} {v:.3}")).collect();
         println!("| {name} | – | – | {} | |", parts.join(", "));
     }
+    // The whole study's cost so far (OUT/cost.json), summed over every invocation.
+    let stages: Vec<String> = s
+        .cost
+        .stages_s
+        .iter()
+        .map(|(k, v)| format!("{k} {v:.0} s"))
+        .collect();
+    println!(
+        "\ncost so far: {:.0} s over {} invocation(s) ({}); peak resident set {:.0} MB",
+        s.cost.study_s(),
+        s.cost.invocations,
+        stages.join(", "),
+        s.cost.peak_rss_mb
+    );
 }

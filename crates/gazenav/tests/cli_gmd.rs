@@ -78,6 +78,12 @@ fn the_tiny_study_and_its_closed_loop_write_the_issues_tables() {
     ]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("recorded gaze"));
+    // The tables end with the study's cost, from the ledger.
+    let tables = ok(&["gmd", "study", "--out", out, "--preset", "tiny"]);
+    assert!(
+        tables.contains("cost so far:") && tables.contains("peak resident set"),
+        "{tables}"
+    );
     // The probe: Huber loss, the epoch chosen on validation, zero steering's breakdown beside.
     let p: serde_json::Value = serde_json::from_str(&ok(&[
         "gmd", "probe", "--out", out, "--runs", "no_gaze", "--loss", "huber0.1", "--epochs", "1",
