@@ -289,9 +289,14 @@ fn ctrgc_refinement_matches_explicit_sums() {
     }
 }
 
-/// A backward pass reaches every parameter except, at initialisation, φ, ψ and ξ (`conv1`,
-/// `conv2`, `conv4`): the refinement enters as `α·Q` with α = 0, so their gradient is exactly 0
-/// until α moves — as in the original — while α itself (∂/∂α = Q) and PA get gradients.
+/// A backward pass reaches every parameter except two kinds whose gradient is zero by algebra:
+/// at initialisation φ, ψ and ξ (`conv1`, `conv2`, `conv4`), because the refinement enters as
+/// `α·Q` with α = 0 — exactly 0 until α moves, as in the original — while α itself (∂/∂α = Q)
+/// and PA get gradients; and the bias of every convolution that feeds a training-mode BatchNorm
+/// (`….conv.bias`: the temporal branches, `down`, the residual), because BatchNorm subtracts the
+/// batch mean of each channel, so a per-channel constant cannot change the loss. Those biases'
+/// gradients are rounding residue (exactly 0 on one CPU, ~1e-9 on another, as CI showed), so
+/// they are held to a bound against their own convolution's weight gradient, not to "nonzero".
 #[test]
 fn every_parameter_gets_a_gradient() {
     use burn::module::{Module, ModuleVisitor};
@@ -307,7 +312,7 @@ fn every_parameter_gets_a_gradient() {
     struct Check<'a> {
         grads: &'a burn::tensor::Gradients,
         path: Vec<String>,
-        missing: Vec<String>,
+        largest: Vec<(String, f32)>,
         seen: usize,
     }
     impl ModuleVisitor for Check<'_> {
@@ -323,20 +328,18 @@ fn every_parameter_gets_a_gradient() {
                 return;
             }
             self.seen += 1;
-            let nonzero = p
+            let largest = p
                 .val()
                 .grad(self.grads)
-                .map(|g| vec_of(g).iter().any(|v| *v != 0.0))
-                .unwrap_or(false);
-            if !nonzero {
-                self.missing.push(self.path.join("."));
-            }
+                .map(|g| vec_of(g).iter().fold(0.0f32, |m, v| m.max(v.abs())))
+                .unwrap_or(0.0);
+            self.largest.push((self.path.join("."), largest));
         }
     }
     let mut c = Check {
         grads: &grads,
         path: Vec::new(),
-        missing: Vec::new(),
+        largest: Vec::new(),
         seen: 0,
     };
     model.visit(&mut c);
@@ -352,7 +355,26 @@ fn every_parameter_gets_a_gradient() {
         .collect::<Vec<_>>();
     // 2 units × 3 subsets × 3 convs × (weight, bias).
     assert_eq!(expected.len(), 2 * 3 * 3 * 2);
-    assert_eq!(c.missing, expected, "parameters without a gradient");
+    let largest: std::collections::HashMap<&str, f32> =
+        c.largest.iter().map(|(p, g)| (p.as_str(), *g)).collect();
+    let mut missing = Vec::new();
+    let mut bn_fed = 0;
+    for (p, g) in &c.largest {
+        assert!(g.is_finite(), "{p}: gradient not finite");
+        if let Some(conv) = p.strip_suffix(".conv.bias") {
+            // Zero by algebra; the residue must be far below the weight's own gradient.
+            let w = largest[format!("{conv}.conv.weight").as_str()];
+            assert!(w > 0.0, "{conv}.conv.weight has no gradient");
+            assert!(*g <= 1e-4 * w, "{p}: |grad| {g:e} vs its weight's {w:e}");
+            bn_fed += 1;
+        } else if *g == 0.0 {
+            missing.push(p.clone());
+        }
+    }
+    // Per unit: 2 dilated branches × 2 convs, the pool and point branches, and `down` or the
+    // residual where the unit changes channels or stride.
+    assert!(bn_fed >= 2 * 6, "only {bn_fed} BatchNorm-fed biases");
+    assert_eq!(missing, expected, "parameters without a gradient");
 }
 
 /// Loads the twin's tensors (by [`torch_name`]) into a Burn module.
