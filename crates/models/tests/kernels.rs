@@ -1,8 +1,9 @@
 //! The CPU kernels gazenav carries in its vendored burn-flex (issue 14, `docs/upstream.md`),
 //! each against Burn's generic implementation and an independent f64 loop:
 //!
-//! - depthwise convolution weight and input gradients (direct kernels) and the pointwise (1×1)
-//!   weight gradient (batched GEMM), against burn-backend's generic `conv2d_weight_backward` /
+//! - depthwise convolution weight and input gradients (direct kernels), the pointwise (1×1)
+//!   weight gradient (batched GEMM) and dense (one-group) weight and input gradients (im2col +
+//!   GEMM), against burn-backend's generic `conv2d_weight_backward` /
 //!   `conv2d_x_backward` (reproduced in `burn_flex::ops::conv_backward` as the fallback) on
 //!   shapes with stride 2, padding (symmetric and asymmetric), dilation, a channel multiplier,
 //!   batch > 1 and odd sizes; the largest difference is asserted (values stated at each test);
@@ -247,39 +248,65 @@ fn pointwise_weight_gradient_matches_generic() {
     assert!(worst.iter().all(|&d| d < 5e-5), "{worst:?}");
 }
 
-/// Shapes without a fast path (grouped with 2 channels per group, strided or padded 1×1)
-/// take the generic path: results identical to it.
+/// Dense (one-group) cases: PilotNet's 5×5 stride-2 and 3×3 layers, the EfficientNet stem
+/// (3×3 stride 2, padded), dilation 2, TF-style asymmetric padding, strided and padded 1×1
+/// (which the pointwise kernel does not take), an odd batch (uneven batch chunks), a map whose
+/// last input rows no output reads, and one large enough for the parallel path.
+fn dense_cases() -> Vec<Case> {
+    let dn = |x: [usize; 4], c_out: usize, k: usize, s: usize, padding, d: usize| Case {
+        x,
+        c_out,
+        k: [k, k],
+        stride: [s, s],
+        padding,
+        dilation: [d, d],
+        groups: 1,
+    };
+    vec![
+        dn([3, 3, 20, 33], 8, 5, 2, sym(0), 1),
+        dn([2, 6, 9, 12], 10, 3, 1, sym(1), 1),
+        dn([2, 3, 16, 16], 8, 3, 2, sym(1), 1),
+        dn([2, 4, 11, 10], 5, 3, 1, sym(2), 2),
+        dn([2, 3, 8, 9], 4, 3, 2, [(0, 1), (1, 0)], 1),
+        dn([2, 4, 7, 8], 6, 1, 2, sym(0), 1),
+        dn([2, 4, 7, 8], 6, 1, 1, sym(1), 1),
+        dn([9, 5, 10, 10], 7, 4, 3, sym(0), 1),
+        dn([16, 24, 14, 47], 36, 5, 2, sym(0), 1),
+    ]
+}
+
+/// Largest differences over all dense cases (measured): weight gradient vs generic 4.6e-5 and
+/// vs the f64 loop 1.9e-5 (the last case sums 16·5·22 products per entry in f32); the input
+/// gradient is the generic path (identical) and 4.8e-6 from f64. Asserted < 2e-4: the generic
+/// path's GEMM blocking (and so its f32 summation order) depends on the CPU's SIMD width, and
+/// gradient entries here reach ~40, so 4.6e-5 is ~1e-6 relative; the bound leaves that room.
+#[test]
+fn dense_gradients_match_generic() {
+    let mut worst = [0.0f32; 4];
+    for (i, case) in dense_cases().iter().enumerate() {
+        let d = check(case, 400 + i as u64);
+        println!("dense case {i}: dW vs generic {:.2e}, vs f64 {:.2e}; dX vs generic {:.2e}, vs f64 {:.2e}", d[0], d[1], d[2], d[3]);
+        for (w, v) in worst.iter_mut().zip(d) {
+            *w = w.max(v);
+        }
+    }
+    println!("dense worst: {worst:?}");
+    assert!(worst.iter().all(|&d| d < 2e-4), "{worst:?}");
+}
+
+/// Shapes without a fast path (grouped with 2 channels per group) take the generic path:
+/// results identical to it.
 #[test]
 fn other_convolutions_fall_back_to_generic() {
-    let cases = [
-        Case {
-            x: [2, 4, 7, 8],
-            c_out: 6,
-            k: [3, 3],
-            stride: [1, 1],
-            padding: sym(1),
-            dilation: [1, 1],
-            groups: 2,
-        },
-        Case {
-            x: [2, 4, 7, 8],
-            c_out: 6,
-            k: [1, 1],
-            stride: [2, 2],
-            padding: sym(0),
-            dilation: [1, 1],
-            groups: 1,
-        },
-        Case {
-            x: [2, 4, 7, 8],
-            c_out: 6,
-            k: [1, 1],
-            stride: [1, 1],
-            padding: sym(1),
-            dilation: [1, 1],
-            groups: 1,
-        },
-    ];
+    let cases = [Case {
+        x: [2, 4, 7, 8],
+        c_out: 6,
+        k: [3, 3],
+        stride: [1, 1],
+        padding: sym(1),
+        dilation: [1, 1],
+        groups: 2,
+    }];
     for (i, case) in cases.iter().enumerate() {
         let d = check(case, 300 + i as u64);
         assert_eq!((d[0], d[2]), (0.0, 0.0), "case {i}");
@@ -292,7 +319,11 @@ fn other_convolutions_fall_back_to_generic() {
 fn kernels_do_not_depend_on_thread_count() {
     let run = || {
         let mut out = Vec::new();
-        for case in [&depthwise_cases()[5], &pointwise_cases()[3]] {
+        for case in [
+            &depthwise_cases()[5],
+            &pointwise_cases()[3],
+            &dense_cases()[8],
+        ] {
             let (x, w, dy) = case.tensors(7);
             let o = case.options();
             out.push(vec_of(Flex::conv2d_weight_backward(
