@@ -229,21 +229,21 @@ impl StudyProgress for Stages {
 }
 
 fn probe(a: ProbeArgs) -> anyhow::Result<()> {
-    use gazenav_gmd::study::{run_probe, zero_breakdown, Recipe};
+    use gazenav_gmd::study::{run_probe, Recipe};
     let cfg: StudyConfig = gazenav_gmd::store::read_json(&a.out.join("study.json"))?;
     let recipe = Recipe {
         loss: a.loss,
         epochs: a.epochs.unwrap_or(cfg.epochs),
         best_on_validation: a.best,
     };
-    let runs = run_probe(
+    let probe = run_probe(
         &a.out,
         &a.runs,
         &a.seeds,
         &recipe,
         &mut Stages(Bar::default()),
     )?;
-    let zero = zero_breakdown(&a.out)?;
+    let (runs, zero) = (&probe.runs, &probe.zero_steering);
     if a.json {
         let v = serde_json::json!({"recipe": recipe, "zero_steering": zero, "runs": runs});
         println!("{}", serde_json::to_string_pretty(&v)?);
@@ -266,8 +266,7 @@ fn probe(a: ProbeArgs) -> anyhow::Result<()> {
         if let Some(z) = zero.get(split) {
             println!(
                 "| zero steering | – | {split} | {:.3} | {:.3} ({}) | 0 | {:.3} ({}) | {:.3} |",
-                (z.quiet_deg * z.n_quiet as f64 + z.turn_zero_deg * z.n_turn as f64)
-                    / (z.n_quiet + z.n_turn).max(1) as f64,
+                z.mae(),
                 z.quiet_deg,
                 z.n_quiet,
                 z.turn_zero_deg,
@@ -275,7 +274,7 @@ fn probe(a: ProbeArgs) -> anyhow::Result<()> {
                 z.turn_zero_deg
             );
         }
-        for r in &runs {
+        for r in runs {
             let (Some(m), Some(b)) = (r.mae_deg.get(split), r.mae_by_label.get(split)) else {
                 continue;
             };

@@ -287,6 +287,12 @@ pub struct ErrorBreakdown {
 }
 
 impl ErrorBreakdown {
+    /// The MAE over all the tuples, degrees (quiet and turning ones weighted by their counts).
+    pub fn mae(&self) -> f64 {
+        (self.quiet_deg * self.n_quiet as f64 + self.turn_deg * self.n_turn as f64)
+            / (self.n_quiet + self.n_turn).max(1) as f64
+    }
+
     fn of(set: &TupleSet, idx: &[usize], pred: &[f32], deg: f64) -> Self {
         let (mut nq, mut q, mut qp, mut nt, mut t, mut tz) = (0, 0.0, 0.0, 0, 0.0, 0.0);
         for (&i, &p) in idx.iter().zip(pred) {
@@ -516,6 +522,21 @@ struct Prepared {
     norm: crate::set::Normalisation,
 }
 
+impl Prepared {
+    /// What a policy run reads from the prepared study.
+    fn ctx<'a>(&'a self, cfg: &'a StudyConfig, out: &'a Path) -> Ctx<'a> {
+        Ctx {
+            cfg,
+            set: &self.set,
+            val: self.set.indices(Split::Validation),
+            norm: self.norm,
+            deg: self.deg,
+            dirs: &self.dirs,
+            out,
+        }
+    }
+}
+
 /// Stages 1–3 of the study (data, tuples, gaze network), each skipped when its result is in
 /// `out`.
 fn prepare(cfg: &StudyConfig, out: &Path, progress: &mut dyn StudyProgress) -> Result<Prepared> {
@@ -659,29 +680,14 @@ pub fn run_study(cfg: &StudyConfig, out: &Path, progress: &mut dyn StudyProgress
     let mut ledger = Cost::read(out)?;
     ledger.invocations += 1;
     store::write_json(&Cost::path(out), &ledger)?;
-    let Prepared {
-        dirs,
-        set,
-        train,
-        deg,
-        sigma_c,
-        table1,
-        norm,
-    } = prepare(cfg, out, progress)?;
-    let ctx = Ctx {
-        cfg,
-        set: &set,
-        val: set.indices(Split::Validation),
-        norm,
-        deg,
-        dirs: &dirs,
-        out,
-    };
+    let p = prepare(cfg, out, progress)?;
+    let (set, train, sigma_c, deg) = (&p.set, &p.train[..], p.sigma_c, p.deg);
+    let ctx = p.ctx(cfg, out);
     let recipe = Recipe::study(cfg);
     let mut runs = vec![];
     for &seed in &cfg.seeds {
         for v in table2_variants(sigma_c) {
-            runs.push(ctx.policy(v, seed, &train, 1.0, "", &recipe, progress)?);
+            runs.push(ctx.policy(v, seed, train, 1.0, "", &recipe, progress)?);
         }
     }
     // 5. Figures 5 and 6 and Table IV's matched uniform dropout (seed FIGURE_SEED).
@@ -709,20 +715,20 @@ pub fn run_study(cfg: &StudyConfig, out: &Path, progress: &mut dyn StudyProgress
     }
     if cfg.matched_uniform {
         let mut v = base(ModelKind::UniformDropout, GazeSource::None);
-        v.dp = matched_uniform_dp(&set, &train);
+        v.dp = matched_uniform_dp(set, train);
         figures.push((v, 1.0, "-matched".to_string()));
     }
     let mut extra = vec![];
     for (v, f, tag) in figures {
-        extra.push(ctx.policy(v, FIGURE_SEED, &train, f, &tag, &recipe, progress)?);
+        extra.push(ctx.policy(v, FIGURE_SEED, train, f, &tag, &recipe, progress)?);
     }
-    let references = references(&set, &train, deg);
+    let references = references(set, train, deg);
     let study = Study {
         config: cfg.clone(),
         deg_per_unit: deg,
         centre_sigma_px: sigma_c,
-        tuples: split_counts(&set),
-        table1,
+        tuples: split_counts(set),
+        table1: p.table1.clone(),
         runs,
         figures: extra,
         table3: match out.join("table3.json") {
@@ -741,6 +747,16 @@ pub fn run_study(cfg: &StudyConfig, out: &Path, progress: &mut dyn StudyProgress
     Ok(study)
 }
 
+/// What [`run_probe`] measured: the runs and, as their reference, zero steering's errors by
+/// split (`train`, `validation`, `seen`, `unseen`).
+#[derive(Debug, Clone, Serialize)]
+pub struct Probe {
+    /// One result per (seed, policy), seeds outermost.
+    pub runs: Vec<RunResult>,
+    /// Zero steering's [`ErrorBreakdown`] by split name.
+    pub zero_steering: BTreeMap<String, ErrorBreakdown>,
+}
+
 /// The training probe (`gazenav gmd probe`): trains the Table II policies named `labels` (e.g.
 /// `no_gaze`, `gaze_dropout-real`) of the study in `out` by `recipe` for each seed, into
 /// `runs/LABEL{recipe.tag()}/seed-S` (resumable like the study's runs), on the study's own data,
@@ -752,7 +768,7 @@ pub fn run_probe(
     seeds: &[u64],
     recipe: &Recipe,
     progress: &mut dyn StudyProgress,
-) -> Result<Vec<RunResult>> {
+) -> Result<Probe> {
     let cfg_path = out.join("study.json");
     if !cfg_path.exists() {
         return Err(StudyError::Invalid(format!(
@@ -779,44 +795,43 @@ pub fn run_probe(
                 })
         })
         .collect::<Result<_>>()?;
-    let ctx = Ctx {
-        cfg: &cfg,
-        set: &p.set,
-        val: p.set.indices(Split::Validation),
-        norm: p.norm,
-        deg: p.deg,
-        dirs: &p.dirs,
-        out,
-    };
+    let ctx = p.ctx(&cfg, out);
     let mut runs = vec![];
     for &seed in seeds {
         for v in &chosen {
             runs.push(ctx.policy(*v, seed, &p.train, 1.0, &recipe.tag(), recipe, progress)?);
         }
     }
-    Ok(runs)
+    Ok(Probe {
+        zero_steering: zero_breakdown(&p, &cfg),
+        runs,
+    })
 }
 
-/// Zero steering's MAE split like [`ErrorBreakdown`], by split (the probe's reference).
-pub fn zero_breakdown(out: &Path) -> Result<BTreeMap<String, ErrorBreakdown>> {
-    let cfg: StudyConfig = store::read_json(&out.join("study.json"))?;
-    let set = store::read_set(&out.join("tuples"))?.ok_or_else(|| {
-        StudyError::Invalid(format!("{} holds no tuples", out.join("tuples").display()))
-    })?;
-    let plan = plan_environments(&cfg.env_spec()?);
-    let dirs =
-        gazenav_sim::preset::simulate_dataset(&out.join("data"), &planned(&plan), &mut |_, _| {})?;
-    let deg = theta_max_deg(&dirs[0])?;
-    let mut m = BTreeMap::new();
-    for s in [Split::Train, Split::Validation, Split::Seen, Split::Unseen] {
-        let idx = set.indices(s);
-        let zero = vec![0.0f32; idx.len()];
-        m.insert(
-            s.name().to_string(),
-            ErrorBreakdown::of(&set, &idx, &zero, deg),
-        );
-    }
-    Ok(m)
+/// The training tuples a run's `train` error is measured on: as many as the validation split
+/// holds (at least `eval_tuples`), evenly spaced — whether the policy fits what it was trained
+/// on at all, at the cost of one validation pass.
+fn fitted_tuples(train: &[usize], n_validation: usize, cfg: &StudyConfig) -> Vec<usize> {
+    spaced(train, n_validation.max(cfg.eval_tuples))
+}
+
+/// Zero steering's MAE split like [`ErrorBreakdown`], by split, on the tuples each run is
+/// measured on (the probe's reference).
+fn zero_breakdown(p: &Prepared, cfg: &StudyConfig) -> BTreeMap<String, ErrorBreakdown> {
+    let set = &p.set;
+    let n_validation = set.indices(Split::Validation).len();
+    [Split::Train, Split::Validation, Split::Seen, Split::Unseen]
+        .into_iter()
+        .map(|s| {
+            let idx = match s {
+                Split::Train => fitted_tuples(&p.train, n_validation, cfg),
+                _ => set.indices(s),
+            };
+            let zero = vec![0.0f32; idx.len()];
+            let b = ErrorBreakdown::of(set, &idx, &zero, p.deg);
+            (s.name().to_string(), b)
+        })
+        .collect()
 }
 
 /// Grad-CAM mass on pedestrians over tuples `idx` (masks from each recording's instances).
@@ -976,9 +991,7 @@ impl Ctx<'_> {
         let mut mae = BTreeMap::new();
         let mut mc = BTreeMap::new();
         let mut by_label = BTreeMap::new();
-        // The training tuples (as many as the validation split holds, evenly spaced): whether
-        // the policy fits what it was trained on at all.
-        let fitted = spaced(train, self.val.len().max(cfg.eval_tuples));
+        let fitted = fitted_tuples(train, self.val.len(), cfg);
         let pass = gazenav_models::DropoutPass::Expectation;
         let p = predict(&m, &v, set, &fitted, &norm, pass, 256, &inner);
         mae.insert("train".to_string(), mae_deg(set, &fitted, &p, deg));

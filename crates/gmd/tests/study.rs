@@ -72,7 +72,7 @@ fn the_tiny_study_fills_every_table_and_resumes_to_the_same_results() {
         epochs: 2,
         best_on_validation: true,
     };
-    let runs = gazenav_gmd::study::run_probe(
+    let probe = gazenav_gmd::study::run_probe(
         d.path(),
         &["no_gaze".to_string()],
         &[0],
@@ -80,6 +80,7 @@ fn the_tiny_study_fills_every_table_and_resumes_to_the_same_results() {
         &mut Log(vec![]),
     )
     .unwrap();
+    let runs = &probe.runs;
     assert_eq!(runs[0].recipe.as_ref(), Some(&recipe));
     assert!(d
         .path()
@@ -87,12 +88,20 @@ fn the_tiny_study_fills_every_table_and_resumes_to_the_same_results() {
         .exists());
     for split in ["train", "seen", "unseen"] {
         let b = runs[0].mae_by_label[split];
-        let n = (b.n_quiet + b.n_turn) as f64;
-        let mae = (b.quiet_deg * b.n_quiet as f64 + b.turn_deg * b.n_turn as f64) / n;
         assert!(
-            (mae - runs[0].mae_deg[split]).abs() < 1e-6,
+            (b.mae() - runs[0].mae_deg[split]).abs() < 1e-6,
             "{split}: {b:?}"
         );
+        // Zero steering's reference: its MAE on turns is the mean |label|, on quiet tuples
+        // below the quiet threshold, and the split's counts are the run's.
+        let z = probe.zero_steering[split];
+        assert_eq!((z.n_quiet, z.n_turn), (b.n_quiet, b.n_turn), "{split}");
+        assert_eq!(z.turn_deg, z.turn_zero_deg, "{split}");
+        assert!(
+            z.quiet_deg < gazenav_gmd::study::QUIET_DEG,
+            "{split}: {z:?}"
+        );
+        assert_eq!(z.quiet_pred_deg, 0.0);
     }
     let after = gazenav_gmd::study::Cost::read(d.path()).unwrap();
     assert!(after.stages_s["probe"] > 0.0);
