@@ -12,6 +12,9 @@
 //! - determinism: every kernel gives bit-identical results on a 1-thread and a 2-thread rayon
 //!   pool.
 
+mod common;
+use common::max_abs_diff;
+
 use burn_backend::ops::{ActivationOps, ConvOptions, FloatTensorOps, ModuleOps};
 use burn_backend::Slice;
 use burn_backend::TensorData;
@@ -44,14 +47,6 @@ fn vec_of(t: FlexTensor) -> Vec<f32> {
 
 fn shape_of(t: &FlexTensor) -> Vec<usize> {
     t.layout().shape().to_vec()
-}
-
-fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
-    assert_eq!(a.len(), b.len());
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f32::max)
 }
 
 /// One convolution: input `[b, c_in, h, w]`, weight `[c_out, c_in / groups, k_h, k_w]`.
@@ -160,6 +155,24 @@ fn check(case: &Case, seed: u64) -> [f32; 4] {
     ]
 }
 
+/// [`check`] on every case (seeds `seed0 + i`), printing each; the largest of each of the four
+/// differences over the cases.
+fn worst_over(kind: &str, cases: &[Case], seed0: u64) -> [f32; 4] {
+    let mut worst = [0.0f32; 4];
+    for (i, case) in cases.iter().enumerate() {
+        let d = check(case, seed0 + i as u64);
+        println!(
+            "{kind} case {i}: dW vs generic {:.2e}, vs f64 {:.2e}; dX vs generic {:.2e}, vs f64 {:.2e}",
+            d[0], d[1], d[2], d[3]
+        );
+        for (w, v) in worst.iter_mut().zip(d) {
+            *w = w.max(v);
+        }
+    }
+    println!("{kind} worst: {worst:?}");
+    worst
+}
+
 fn sym(p: usize) -> [(usize, usize); 2] {
     [(p, p), (p, p)]
 }
@@ -216,15 +229,7 @@ fn pointwise_cases() -> Vec<Case> {
 /// order) and vs f64 1.4e-6. Asserted: weight gradient vs generic < 1e-4, the rest < 1e-5.
 #[test]
 fn depthwise_gradients_match_generic() {
-    let mut worst = [0.0f32; 4];
-    for (i, case) in depthwise_cases().iter().enumerate() {
-        let d = check(case, 100 + i as u64);
-        println!("depthwise case {i}: dW vs generic {:.2e}, vs f64 {:.2e}; dX vs generic {:.2e}, vs f64 {:.2e}", d[0], d[1], d[2], d[3]);
-        for (w, v) in worst.iter_mut().zip(d) {
-            *w = w.max(v);
-        }
-    }
-    println!("depthwise worst: {worst:?}");
+    let worst = worst_over("depthwise", &depthwise_cases(), 100);
     assert!(worst[0] < 1e-4, "{worst:?}");
     assert!(worst[1..].iter().all(|&d| d < 1e-5), "{worst:?}");
 }
@@ -235,16 +240,11 @@ fn depthwise_gradients_match_generic() {
 /// asserted identical to it.
 #[test]
 fn pointwise_weight_gradient_matches_generic() {
-    let mut worst = [0.0f32; 4];
-    for (i, case) in pointwise_cases().iter().enumerate() {
-        let d = check(case, 200 + i as u64);
-        println!("pointwise case {i}: dW vs generic {:.2e}, vs f64 {:.2e}; dX vs generic {:.2e}, vs f64 {:.2e}", d[0], d[1], d[2], d[3]);
-        assert_eq!(d[2], 0.0, "1×1 input gradient should be the generic path");
-        for (w, v) in worst.iter_mut().zip(d) {
-            *w = w.max(v);
-        }
-    }
-    println!("pointwise worst: {worst:?}");
+    let worst = worst_over("pointwise", &pointwise_cases(), 200);
+    assert_eq!(
+        worst[2], 0.0,
+        "1×1 input gradient should be the generic path"
+    );
     assert!(worst.iter().all(|&d| d < 5e-5), "{worst:?}");
 }
 
@@ -282,15 +282,7 @@ fn dense_cases() -> Vec<Case> {
 /// gradient entries here reach ~40, so 4.6e-5 is ~1e-6 relative; the bound leaves that room.
 #[test]
 fn dense_gradients_match_generic() {
-    let mut worst = [0.0f32; 4];
-    for (i, case) in dense_cases().iter().enumerate() {
-        let d = check(case, 400 + i as u64);
-        println!("dense case {i}: dW vs generic {:.2e}, vs f64 {:.2e}; dX vs generic {:.2e}, vs f64 {:.2e}", d[0], d[1], d[2], d[3]);
-        for (w, v) in worst.iter_mut().zip(d) {
-            *w = w.max(v);
-        }
-    }
-    println!("dense worst: {worst:?}");
+    let worst = worst_over("dense", &dense_cases(), 400);
     assert!(worst.iter().all(|&d| d < 2e-4), "{worst:?}");
 }
 

@@ -3,6 +3,9 @@
 //! committed):
 //! `GAZENAV_TV_PARITY=DIR cargo test --release -p gazenav-models --test parity -- --ignored --nocapture`
 
+mod common;
+use common::max_abs_diff;
+
 use burn::store::{ModuleStore, SafetensorsStore};
 use burn::tensor::{Device, Tensor, TensorData};
 use gazenav_models::torchvision::load_torchvision;
@@ -22,14 +25,6 @@ fn read(path: &PathBuf, name: &str) -> (Vec<f32>, Vec<usize>) {
         .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
         .collect();
     (v, shape)
-}
-
-fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
-    assert_eq!(a.len(), b.len());
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f32::max)
 }
 
 #[test]
