@@ -226,12 +226,14 @@ fn pointwise_cases() -> Vec<Case> {
 /// and vs the f64 loop 3.8e-6 — the generic path sums each tap's 4·17·23 products in f32, the
 /// new kernel rows in f64, so it is the closer of the two; input gradient vs generic 7.2e-7
 /// (bit-identical except with the channel multiplier, where the taps are summed in another
-/// order) and vs f64 1.4e-6. Asserted: weight gradient vs generic < 1e-4, the rest < 1e-5.
+/// order) and vs f64 1.4e-6. Asserted against the f64 loop (the true oracle; the new kernels
+/// use no GEMM, so their rounding does not depend on the CPU): < 1e-5; against the generic
+/// path, whose own f32 error (6.9e-5 here) depends on the CPU's GEMM blocking: < 5e-4.
 #[test]
 fn depthwise_gradients_match_generic() {
     let worst = worst_over("depthwise", &depthwise_cases(), 100);
-    assert!(worst[0] < 1e-4, "{worst:?}");
-    assert!(worst[1..].iter().all(|&d| d < 1e-5), "{worst:?}");
+    assert!(worst[0] < 5e-4 && worst[2] < 5e-4, "{worst:?}");
+    assert!(worst[1] < 1e-5 && worst[3] < 1e-5, "{worst:?}");
 }
 
 /// Largest differences over all pointwise cases (measured): weight gradient vs generic 1.2e-5
