@@ -92,4 +92,8 @@ fn pix2pix(c: &mut Criterion) {
 }
 
 criterion_group!(benches, pilotnet, pix2pix);
+/// The allocator the `gazenav` binary uses, so the benches time what a training run does.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 criterion_main!(benches);

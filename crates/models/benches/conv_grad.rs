@@ -70,4 +70,8 @@ fn conv_grad(c: &mut Criterion) {
 }
 
 criterion_group!(benches, conv_grad);
+/// The allocator the `gazenav` binary uses, so the benches time what a training run does.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 criterion_main!(benches);

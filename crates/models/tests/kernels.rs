@@ -7,6 +7,10 @@
 //!   `conv2d_x_backward` (reproduced in `burn_flex::ops::conv_backward` as the fallback) on
 //!   shapes with stride 2, padding (symmetric and asymmetric), dilation, a channel multiplier,
 //!   batch > 1 and odd sizes; the largest difference is asserted (values stated at each test);
+//! - the direct forward plane kernels (depthwise and small-channel convolutions) against an f64
+//!   loop, finite and with an infinite weight meeting the padding;
+//! - fused training-mode batch norm (forward and backward) against burn-backend's default
+//!   composition of tensor operations and an f64 loop;
 //! - vectorised exp and sigmoid (and the sigmoid backward), against f64 references on
 //!   contiguous, transposed and sliced tensors, below and above the parallel threshold;
 //! - determinism: every kernel gives bit-identical results on a 1-thread and a 2-thread rayon
@@ -288,6 +292,240 @@ fn dense_gradients_match_generic() {
     assert!(worst.iter().all(|&d| d < 2e-4), "{worst:?}");
 }
 
+/// Straightforward f64 forward convolution with bias, every tap included (a padded position
+/// contributes `0 · w`, so a non-finite weight makes NaN there, as IEEE arithmetic says).
+fn naive_forward(case: &Case, x: &[f32], w: &[f32], bias: &[f32]) -> Vec<f32> {
+    let [b_n, c_in, h, wd] = case.x;
+    let [oh_n, ow_n] = case.out_size();
+    let (c_out, g) = (case.c_out, case.groups);
+    let (cpg, opg) = (c_in / g, c_out / g);
+    let [kh_n, kw_n] = case.k;
+    let mut y = Vec::with_capacity(b_n * c_out * oh_n * ow_n);
+    for b in 0..b_n {
+        for (co, &b0) in bias.iter().enumerate() {
+            let grp = co / opg;
+            for oh in 0..oh_n {
+                for ow in 0..ow_n {
+                    let mut acc = b0 as f64;
+                    for cl in 0..cpg {
+                        let ci = grp * cpg + cl;
+                        for kh in 0..kh_n {
+                            let ih = (oh * case.stride[0] + kh * case.dilation[0]) as isize
+                                - case.padding[0].0 as isize;
+                            for kw in 0..kw_n {
+                                let iw = (ow * case.stride[1] + kw * case.dilation[1]) as isize
+                                    - case.padding[1].0 as isize;
+                                let inside =
+                                    ih >= 0 && ih < h as isize && iw >= 0 && iw < wd as isize;
+                                let xv = if inside {
+                                    x[((b * c_in + ci) * h + ih as usize) * wd + iw as usize]
+                                } else {
+                                    0.0
+                                };
+                                let wi = ((co * cpg + cl) * kh_n + kh) * kw_n + kw;
+                                acc += xv as f64 * w[wi] as f64;
+                            }
+                        }
+                    }
+                    y.push(acc as f32);
+                }
+            }
+        }
+    }
+    y
+}
+
+/// Forward cases of flex's direct plane kernels: depthwise (the cases above with one output
+/// channel per input channel, stride 1, 2 and 3, "same", unpadded and asymmetric padding, and
+/// dilation 2, which keeps the row kernel) and small-channel one-group convolutions (≤ 4 input,
+/// ≤ 16 output channels: EfficientNet's 3→16 stem at batch 1 and at batch 9 — one task per
+/// output plane and one per sample — a 5×5 stride 3 and a 1-channel map).
+fn direct_forward_cases() -> Vec<Case> {
+    let mut cases: Vec<Case> = depthwise_cases()
+        .into_iter()
+        .filter(|c| c.c_out == c.x[1])
+        .collect();
+    let conv = |x: [usize; 4], c_out: usize, k: usize, s: usize, padding, d: usize, groups| Case {
+        x,
+        c_out,
+        k: [k, k],
+        stride: [s, s],
+        padding,
+        dilation: [d, d],
+        groups,
+    };
+    cases.extend([
+        conv([2, 5, 13, 11], 5, 3, 3, sym(1), 1, 5),
+        conv([2, 6, 9, 10], 6, 3, 1, sym(2), 2, 6),
+        conv([1, 3, 64, 85], 16, 3, 2, sym(1), 1, 1),
+        conv([9, 3, 21, 30], 16, 3, 2, sym(1), 1, 1),
+        conv([3, 2, 17, 19], 4, 5, 3, sym(2), 1, 1),
+        conv([2, 1, 12, 9], 3, 3, 1, [(1, 0), (0, 1)], 1, 1),
+    ]);
+    cases
+}
+
+/// The backend's forward convolution (with bias) and the f64 loop, flattened.
+fn forward_pair(case: &Case, seed: u64, poison: Option<usize>) -> (Vec<f32>, Vec<f32>) {
+    let (x, w, _) = case.tensors(seed);
+    let mut wv = vec_of(w);
+    if let Some(i) = poison {
+        wv[i] = f32::INFINITY;
+    }
+    let w = FlexTensor::from_data(TensorData::new(
+        wv.clone(),
+        vec![case.c_out, case.x[1] / case.groups, case.k[0], case.k[1]],
+    ));
+    let bias = values(case.c_out, seed + 3);
+    let b = FlexTensor::from_data(TensorData::new(bias.clone(), vec![case.c_out]));
+    let xv = vec_of(x.clone());
+    let got = vec_of(Flex::conv2d(x, w, Some(b), case.options()));
+    (got, naive_forward(case, &xv, &wv, &bias))
+}
+
+/// Largest difference of the direct forward kernels from the f64 loop (measured: 2.6e-6, the
+/// 5×5 two-channel case — 50 products of values in [−1, 1) plus a bias, each product rounded to
+/// f32 and added in f32, sums up to ~10 where an f32 ulp is ~1e-6): asserted < 1e-5. The same kernels with an infinite weight: every output the
+/// f64 loop makes NaN (padding's 0 · ∞ included) or ±∞ is the same.
+#[test]
+fn direct_forward_matches_f64() {
+    let mut worst = 0.0f32;
+    for (i, case) in direct_forward_cases().iter().enumerate() {
+        let (got, want) = forward_pair(case, 500 + i as u64, None);
+        assert_eq!(got.len(), want.len(), "case {i}");
+        let d = max_abs_diff(&got, &want);
+        eprintln!("forward case {i}: max |diff| vs f64 {d:.2e}");
+        worst = worst.max(d);
+        // A weight at the kernel's corner: it meets the padding of every border output.
+        let (got, want) = forward_pair(case, 500 + i as u64, Some(0));
+        for (j, (g, r)) in got.iter().zip(&want).enumerate() {
+            if !r.is_finite() {
+                assert!(
+                    g.is_nan() == r.is_nan() && (r.is_nan() || g == r),
+                    "case {i} output {j}: {g} vs {r}"
+                );
+            }
+        }
+    }
+    assert!(worst < 1e-5, "{worst:e}");
+}
+
+/// Batch-norm shapes: EfficientNet-like `[b, c, h, w]` (one large enough for both parallel
+/// passes), a `[b, c]` feature batch, a `[b, c, l]` sequence and a 1×1 map.
+const BATCH_NORM_SHAPES: [&[usize]; 5] = [
+    &[4, 8, 5, 7],
+    &[16, 24, 16, 22],
+    &[32, 12],
+    &[2, 6, 9],
+    &[3, 16, 1, 1],
+];
+
+/// Training-mode batch norm in f64: output, mean, biased variance, then the input, γ and β
+/// gradients for the output gradient `dy`.
+#[allow(clippy::type_complexity)]
+fn naive_batch_norm(
+    shape: &[usize],
+    x: &[f32],
+    gamma: &[f32],
+    beta: &[f32],
+    dy: &[f32],
+    eps: f64,
+) -> [Vec<f32>; 6] {
+    let (b_n, c_n) = (shape[0], shape[1]);
+    let s_n: usize = shape[2..].iter().product();
+    let m = (b_n * s_n) as f64;
+    let at = |b: usize, c: usize, s: usize| (b * c_n + c) * s_n + s;
+    let (mut y, mut dx) = (vec![0.0f32; x.len()], vec![0.0f32; x.len()]);
+    let (mut mean, mut var, mut dg, mut db) = (vec![], vec![], vec![], vec![]);
+    for c in 0..c_n {
+        let idx: Vec<usize> = (0..b_n)
+            .flat_map(|b| (0..s_n).map(move |s| at(b, c, s)))
+            .collect();
+        let mu = idx.iter().map(|&i| x[i] as f64).sum::<f64>() / m;
+        let v = idx.iter().map(|&i| (x[i] as f64 - mu).powi(2)).sum::<f64>() / m;
+        let r = 1.0 / (v + eps).sqrt();
+        let xh = |i: usize| (x[i] as f64 - mu) * r;
+        let sdy = idx.iter().map(|&i| dy[i] as f64).sum::<f64>();
+        let sdyx = idx.iter().map(|&i| dy[i] as f64 * xh(i)).sum::<f64>();
+        for &i in &idx {
+            y[i] = (xh(i) * gamma[c] as f64 + beta[c] as f64) as f32;
+            dx[i] = (gamma[c] as f64 * r * (dy[i] as f64 - sdy / m - xh(i) * sdyx / m)) as f32;
+        }
+        mean.push(mu as f32);
+        var.push(v as f32);
+        dg.push(sdyx as f32);
+        db.push(sdy as f32);
+    }
+    [y, mean, var, dx, dg, db]
+}
+
+/// The six batch-norm results of the fused kernels and of the default composition of tensor
+/// operations, for one shape (input offset by 3 so the centring matters).
+fn batch_norm_results(shape: &[usize], seed: u64) -> [[Vec<f32>; 6]; 3] {
+    use burn_flex::ops::batch_norm::{
+        batch_norm_train, batch_norm_train_backward, batch_norm_train_backward_generic,
+        batch_norm_train_generic,
+    };
+    let n: usize = shape.iter().product();
+    let c = shape[1];
+    let xv: Vec<f32> = values(n, seed).iter().map(|v| 3.0 + 2.0 * v).collect();
+    let gv: Vec<f32> = values(c, seed + 1).iter().map(|v| 1.0 + 0.5 * v).collect();
+    let bv = values(c, seed + 2);
+    let dyv = values(n, seed + 3);
+    let t = |v: &[f32], s: &[usize]| FlexTensor::from_data(TensorData::new(v.to_vec(), s.to_vec()));
+    let eps = 1e-3;
+    let run = |fwd: fn(FlexTensor, FlexTensor, FlexTensor, f64) -> _,
+               bwd: fn(_, _, _, _, f64, _) -> _| {
+        let f: burn_backend::ops::BatchNormTrain<Flex> =
+            fwd(t(&xv, shape), t(&gv, &[c]), t(&bv, &[c]), eps);
+        let (mean, var) = (vec_of(f.mean.clone()), vec_of(f.variance.clone()));
+        let b: burn_backend::ops::BatchNormTrainBackward<Flex> = bwd(
+            t(&xv, shape),
+            t(&gv, &[c]),
+            f.mean,
+            f.variance,
+            eps,
+            t(&dyv, shape),
+        );
+        [
+            vec_of(f.output),
+            mean,
+            var,
+            vec_of(b.x_grad),
+            vec_of(b.gamma_grad),
+            vec_of(b.beta_grad),
+        ]
+    };
+    [
+        run(batch_norm_train, batch_norm_train_backward),
+        run(batch_norm_train_generic, batch_norm_train_backward_generic),
+        naive_batch_norm(shape, &xv, &gv, &bv, &dyv, eps),
+    ]
+}
+
+/// Fused batch norm (forward and backward) against the default composition and an f64 loop.
+/// Largest differences over the shapes (measured): vs f64 output 7.2e-7, mean and variance
+/// 2.4e-7, input gradient 1.1e-6, γ and β gradients 1.5e-5 and 1.0e-5 (sums of up to 16·352
+/// terms of size ~1, so ~1e-7 relative); vs the default composition ≤ 1.1e-6 element-wise and
+/// 2.3e-5 for γ and β (its f32 reductions). Asserted vs f64: < 1e-5 for the element-wise
+/// results and the statistics, < 1e-4 for the parameter gradients; vs the default: < 1e-3.
+#[test]
+fn fused_batch_norm_matches_generic_and_f64() {
+    let mut worst_f64 = [0.0f32; 6];
+    let mut worst_gen = [0.0f32; 6];
+    for (i, shape) in BATCH_NORM_SHAPES.iter().enumerate() {
+        let [fused, generic, exact] = batch_norm_results(shape, 700 + i as u64);
+        for k in 0..6 {
+            worst_f64[k] = worst_f64[k].max(max_abs_diff(&fused[k], &exact[k]));
+            worst_gen[k] = worst_gen[k].max(max_abs_diff(&fused[k], &generic[k]));
+        }
+    }
+    eprintln!("batch norm vs f64 {worst_f64:?}, vs generic {worst_gen:?}");
+    assert!(worst_f64[..4].iter().all(|&d| d < 1e-5), "{worst_f64:?}");
+    assert!(worst_f64[4..].iter().all(|&d| d < 1e-4), "{worst_f64:?}");
+    assert!(worst_gen.iter().all(|&d| d < 1e-3), "{worst_gen:?}");
+}
+
 /// Shapes without a fast path (grouped with 2 channels per group) take the generic path:
 /// results identical to it.
 #[test]
@@ -328,6 +566,10 @@ fn kernels_do_not_depend_on_thread_count() {
             )));
             out.push(vec_of(Flex::conv2d_x_backward(x, w, dy, o)));
         }
+        for case in &direct_forward_cases()[5..] {
+            out.push(forward_pair(case, 11, None).0);
+        }
+        out.extend(batch_norm_results(BATCH_NORM_SHAPES[1], 13)[0].clone());
         let t = tensor(&[300_000], 9);
         out.push(vec_of(Flex::float_exp(t.clone())));
         out.push(vec_of(Flex::sigmoid(t)));

@@ -344,4 +344,8 @@ fn control_step(c: &mut Criterion) {
 }
 
 criterion_group!(benches, train_step, control_step);
+/// The allocator the `gazenav` binary uses, so the benches time what a training run does.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 criterion_main!(benches);
