@@ -9,6 +9,7 @@
 //!   batch > 1 and odd sizes; the largest difference is asserted (values stated at each test);
 //! - the direct forward plane kernels (depthwise and small-channel convolutions) against an f64
 //!   loop, finite and with an infinite weight meeting the padding;
+//! - the transposed-convolution weight gradient (the dense kernel on the adjoint convolution);
 //! - fused training-mode batch norm (forward and backward) against burn-backend's default
 //!   composition of tensor operations and an f64 loop;
 //! - vectorised exp and sigmoid (and the sigmoid backward), against f64 references on
@@ -524,6 +525,102 @@ fn fused_batch_norm_matches_generic_and_f64() {
     assert!(worst_f64[..4].iter().all(|&d| d < 1e-5), "{worst_f64:?}");
     assert!(worst_f64[4..].iter().all(|&d| d < 1e-4), "{worst_f64:?}");
     assert!(worst_gen.iter().all(|&d| d < 1e-3), "{worst_gen:?}");
+}
+
+/// A transposed convolution: input `[b, c_in, h, w]`, weight `[c_in, c_out / groups, k, k]`,
+/// stride, padding, output padding, dilation, groups.
+type TransposedCase = ([usize; 4], usize, usize, usize, usize, usize, usize, usize);
+
+/// Pix2Pix's decoder (4×4 stride 2, padding 1) at batch 3 and at its 1-channel output, output
+/// padding 1, dilation 2, a 3×3 "same" and a 1×1, and a grouped one (generic path).
+const TRANSPOSED_CASES: [TransposedCase; 6] = [
+    ([3, 16, 4, 12], 8, 4, 2, 1, 0, 1, 1),
+    ([2, 8, 8, 24], 1, 4, 2, 1, 0, 1, 1),
+    ([2, 6, 5, 7], 4, 3, 2, 1, 1, 1, 1),
+    ([2, 5, 6, 6], 3, 3, 1, 2, 0, 2, 1),
+    ([4, 7, 5, 9], 5, 1, 1, 0, 0, 1, 1),
+    ([2, 4, 6, 6], 6, 3, 2, 1, 0, 1, 2),
+];
+
+/// The weight gradient of one transposed convolution: flex's, the generic path's and an f64 loop.
+fn transposed_weight_grads(case: &TransposedCase, seed: u64) -> [Vec<f32>; 3] {
+    use burn_backend::ops::ConvTransposeOptions;
+    use burn_flex::ops::conv_backward::conv_transpose2d_weight_backward_generic;
+    let &(xs, c_out, k, s, p, op, d, g) = case;
+    let opts = ConvTransposeOptions::new([s, s], [p, p], [op, op], [d, d], g);
+    let x = tensor(&xs, seed);
+    let w = tensor(&[xs[1], c_out / g, k, k], seed + 1);
+    let y = Flex::conv_transpose2d(x.clone(), w.clone(), None, opts.clone());
+    let ys = shape_of(&y);
+    let dy = tensor(&ys, seed + 2);
+    let fast = vec_of(Flex::conv_transpose2d_weight_backward(
+        x.clone(),
+        w.clone(),
+        dy.clone(),
+        opts.clone(),
+    ));
+    let generic = vec_of(conv_transpose2d_weight_backward_generic(
+        x.clone(),
+        w,
+        dy.clone(),
+        opts,
+    ));
+    let (xv, dyv) = (vec_of(x), vec_of(dy));
+    let (cig, cog) = (xs[1] / g, c_out / g);
+    let mut dw = vec![0.0f64; xs[1] * cog * k * k];
+    for b in 0..xs[0] {
+        for ci in 0..xs[1] {
+            for co_l in 0..cog {
+                let co = ci / cig * cog + co_l;
+                for i in 0..xs[2] {
+                    for j in 0..xs[3] {
+                        let xval = xv[((b * xs[1] + ci) * xs[2] + i) * xs[3] + j] as f64;
+                        for kh in 0..k {
+                            let oh = (i * s + kh * d) as isize - p as isize;
+                            if oh < 0 || oh >= ys[2] as isize {
+                                continue;
+                            }
+                            for kw in 0..k {
+                                let ow = (j * s + kw * d) as isize - p as isize;
+                                if ow < 0 || ow >= ys[3] as isize {
+                                    continue;
+                                }
+                                let gy = dyv
+                                    [((b * c_out + co) * ys[2] + oh as usize) * ys[3] + ow as usize]
+                                    as f64;
+                                dw[((ci * cog + co_l) * k + kh) * k + kw] += xval * gy;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    [fast, generic, dw.into_iter().map(|v| v as f32).collect()]
+}
+
+/// Transposed-convolution weight gradient (the dense kernel on the adjoint convolution)
+/// against the generic path and an f64 loop. Measured: vs generic ≤ 8.1e-6 (its own f32 sums),
+/// vs f64 ≤ 1.9e-6 (sums of up to 2·8·24 products); the grouped case is the generic path
+/// (identical).
+/// Asserted < 1e-4 (the generic path's GEMM blocking depends on the CPU).
+#[test]
+fn transposed_weight_gradient_matches_generic() {
+    let (mut vs_generic, mut vs_f64) = (0.0f32, 0.0f32);
+    for (i, case) in TRANSPOSED_CASES.iter().enumerate() {
+        let [fast, generic, exact] = transposed_weight_grads(case, 900 + i as u64);
+        let (dg, de) = (max_abs_diff(&fast, &generic), max_abs_diff(&fast, &exact));
+        eprintln!("transposed case {i}: vs generic {dg:.2e}, vs f64 {de:.2e}");
+        if case.7 > 1 {
+            assert_eq!(dg, 0.0, "grouped case {i} should be the generic path");
+        }
+        vs_generic = vs_generic.max(dg);
+        vs_f64 = vs_f64.max(de);
+    }
+    assert!(
+        vs_generic < 1e-4 && vs_f64 < 1e-4,
+        "{vs_generic:e} {vs_f64:e}"
+    );
 }
 
 /// Shapes without a fast path (grouped with 2 channels per group) take the generic path:
