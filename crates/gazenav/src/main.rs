@@ -75,13 +75,10 @@ enum Command {
     Gmd(cmd_gmd::GmdCommand),
 }
 
-/// mimalloc rather than glibc's malloc: training allocates and frees the same large tensors every
-/// step, which glibc hands back to the OS (they are above its mmap threshold) and then
-/// page-faults in again — about a tenth of a training step (issue 14, docs/models.md).
-#[global_allocator]
-static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
-
 fn main() {
+    // mimalloc rather than glibc's malloc, with freed pages kept across training steps
+    // (gazenav-alloc; issue 14, docs/models.md).
+    gazenav_alloc::init();
     env_logger_init();
     exit_with_parent();
     let cli = Cli::parse();

@@ -12,7 +12,7 @@
 
 use burn::optim::{AdamWConfig, GradientsParams};
 use burn::tensor::{Device, Distribution, Tensor};
-use criterion::{criterion_group, criterion_main, Criterion, SamplingMode};
+use criterion::{criterion_group, Criterion, SamplingMode};
 use gazenav_models::gmd::{kp_from_map, Keep};
 use gazenav_models::pilotnet::PilotNetConfig;
 use gazenav_models::pix2pix::{discriminator_loss, generator_loss, Pix2PixConfig, L1_LAMBDA};
@@ -92,8 +92,11 @@ fn pix2pix(c: &mut Criterion) {
 }
 
 criterion_group!(benches, pilotnet, pix2pix);
-/// The allocator the `gazenav` binary uses, so the benches time what a training run does.
-#[global_allocator]
-static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
-criterion_main!(benches);
+// `criterion_main!` with the `gazenav` binary's allocator settings applied first, so the benches
+// time what a training run does (calling into gazenav-alloc also links its global allocator).
+fn main() {
+    gazenav_alloc::init();
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+}

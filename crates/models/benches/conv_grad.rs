@@ -23,7 +23,7 @@ use burn_backend::ops::{ConvOptions, ModuleOps};
 use burn_backend::TensorData;
 use burn_flex::ops::conv_backward::{conv2d_weight_backward_generic, conv2d_x_backward_generic};
 use burn_flex::{Flex, FlexTensor};
-use criterion::{criterion_group, criterion_main, Criterion, SamplingMode};
+use criterion::{criterion_group, Criterion, SamplingMode};
 use std::time::Duration;
 
 /// Deterministic values in [-1, 1).
@@ -134,8 +134,11 @@ fn pix2pix(c: &mut Criterion) {
 }
 
 criterion_group!(benches, conv_grad, pix2pix);
-/// The allocator the `gazenav` binary uses, so the benches time what a training run does.
-#[global_allocator]
-static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
-criterion_main!(benches);
+// `criterion_main!` with the `gazenav` binary's allocator settings applied first, so the benches
+// time what a training run does (calling into gazenav-alloc also links its global allocator).
+fn main() {
+    gazenav_alloc::init();
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+}

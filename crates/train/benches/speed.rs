@@ -21,7 +21,7 @@
 use burn::module::Module;
 use burn::optim::{AdamWConfig, GradientsParams};
 use burn::tensor::{Device, Distribution, Tensor};
-use criterion::{criterion_group, criterion_main, Criterion, SamplingMode};
+use criterion::{criterion_group, Criterion, SamplingMode};
 use gazenav_engine::clip_grad_norm;
 use gazenav_engine::scalar;
 use gazenav_models::{
@@ -344,8 +344,11 @@ fn control_step(c: &mut Criterion) {
 }
 
 criterion_group!(benches, train_step, control_step);
-/// The allocator the `gazenav` binary uses, so the benches time what a training run does.
-#[global_allocator]
-static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
-criterion_main!(benches);
+// `criterion_main!` with the `gazenav` binary's allocator settings applied first, so the benches
+// time what a training run does (calling into gazenav-alloc also links its global allocator).
+fn main() {
+    gazenav_alloc::init();
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+}
