@@ -3,12 +3,13 @@
 //! A training step allocates and frees the same large tensors every step. glibc's malloc hands
 //! buffers above its mmap threshold back to the OS and page-faults them in again (the kernel
 //! zeroes each page: `clear_page_erms` was about a tenth of a step in `perf`); mimalloc keeps
-//! freed memory for reuse, but by default *purges* pages that stay free for 1 s
+//! freed memory for reuse, but by default *purges* freed pages 1 s after they are freed
 //! (`purge_delay`), so a paper-preset step (2–3 s on 2 cores) faults many of them in again
 //! (`clear_page_erms` was 15 % of a paper ViNT step). [`init`] raises the delay to [`PURGE_DELAY_MS`].
 //!
 //! Linking this crate makes mimalloc the process's allocator; call [`init`] first thing in
-//! `main` (or at the start of a bench) to apply the purge delay.
+//! `main` to apply the purge delay. Benches use [`criterion_main!`](crate::criterion_main)
+//! instead of criterion's, which does the same before running the groups.
 
 use std::sync::Once;
 
@@ -65,6 +66,22 @@ pub fn init() -> PurgeDelay {
         }
     });
     PurgeDelay::Set(PURGE_DELAY_MS)
+}
+
+/// criterion's `criterion_main!` with [`init`] first, so a bench times what a `gazenav` training
+/// run does. The caller depends on criterion; this crate does not (the path resolves where the
+/// macro is used).
+#[macro_export]
+macro_rules! criterion_main {
+    ($($group:path),+ $(,)?) => {
+        fn main() {
+            $crate::init();
+            $($group();)+
+            ::criterion::Criterion::default()
+                .configure_from_args()
+                .final_summary();
+        }
+    };
 }
 
 /// mimalloc's current purge delay in milliseconds (what [`init`] set, the environment's, or

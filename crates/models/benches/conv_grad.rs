@@ -134,11 +134,5 @@ fn pix2pix(c: &mut Criterion) {
 }
 
 criterion_group!(benches, conv_grad, pix2pix);
-
-// `criterion_main!` with the `gazenav` binary's allocator settings applied first, so the benches
-// time what a training run does (calling into gazenav-alloc also links its global allocator).
-fn main() {
-    gazenav_alloc::init();
-    benches();
-    Criterion::default().configure_from_args().final_summary();
-}
+// The `gazenav` binary's allocator settings, applied before the groups run.
+gazenav_alloc::criterion_main!(benches);
