@@ -14,6 +14,13 @@
 //!   input gradients are `conv_transpose2d`, `conv_transpose2d_weight_backward` and
 //!   `conv_transpose2d_x_backward`).
 //!
+//! - `conv_grad/efficientnet/{plane,rows}/LAYER`: the depthwise weight and input gradients
+//!   together on EfficientNet-B0's depthwise layers as the paper preset runs them (104 frames
+//!   of 64×85; `kK_sS_C_HxW` names kernel, stride, channels and input map), by flex's plane
+//!   kernels (what `conv2d_*_backward` choose) and by the row kernels they replaced;
+//! - `random/bernoulli/{flex,burn_std}`: a dropout mask of 2²⁰ elements, flex's `float_random`
+//!   against burn-std's `TensorData::random` (the same values, `crates/models/tests/kernels.rs`).
+//!
 //! `cargo bench --workspace --bench conv_grad`.
 
 // `criterion_group!` generates a public function without documentation.
@@ -21,7 +28,9 @@
 
 use burn_backend::ops::{ConvOptions, ModuleOps};
 use burn_backend::TensorData;
-use burn_flex::ops::conv_backward::{conv2d_weight_backward_generic, conv2d_x_backward_generic};
+use burn_flex::ops::conv_backward::{
+    conv2d_weight_backward_generic, conv2d_x_backward_generic, depthwise_grads_row_kernel,
+};
 use burn_flex::{Flex, FlexTensor};
 use criterion::{criterion_group, Criterion, SamplingMode};
 use std::time::Duration;
@@ -133,6 +142,71 @@ fn pix2pix(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, conv_grad, pix2pix);
+/// EfficientNet-B0's depthwise layers at the paper preset's 64×85 input: (kernel, stride,
+/// channels, input height, input width), "same" padding.
+const B0_DEPTHWISE: [(usize, usize, usize, usize, usize); 7] = [
+    (3, 1, 32, 32, 43),
+    (3, 2, 96, 32, 43),
+    (3, 1, 144, 16, 22),
+    (5, 2, 144, 16, 22),
+    (5, 1, 240, 8, 11),
+    (3, 1, 480, 4, 6),
+    (5, 1, 1152, 2, 3),
+];
+
+fn efficientnet(c: &mut Criterion) {
+    let mut g = c.benchmark_group("conv_grad/efficientnet");
+    g.sample_size(10)
+        .sampling_mode(SamplingMode::Flat)
+        .measurement_time(Duration::from_secs(2));
+    for (k, s, ch, h, w) in B0_DEPTHWISE {
+        let name = format!("k{k}_s{s}_{ch}_{h}x{w}");
+        let o = ConvOptions::new([s, s], [k / 2, k / 2], [1, 1], ch);
+        let (oh, ow) = ((h + 2 * (k / 2) - k) / s + 1, (w + 2 * (k / 2) - k) / s + 1);
+        let x = tensor(&[104, ch, h, w]);
+        let wt = tensor(&[ch, 1, k, k]);
+        let dy = tensor(&[104, ch, oh, ow]);
+        g.bench_function(format!("plane/{name}"), |b| {
+            b.iter(|| {
+                (
+                    Flex::conv2d_weight_backward(x.clone(), wt.clone(), dy.clone(), o.clone()),
+                    Flex::conv2d_x_backward(x.clone(), wt.clone(), dy.clone(), o.clone()),
+                )
+            });
+        });
+        g.bench_function(format!("rows/{name}"), |b| {
+            b.iter(|| depthwise_grads_row_kernel(x.clone(), wt.clone(), dy.clone(), o.clone()));
+        });
+    }
+    g.finish();
+}
+
+fn random(c: &mut Criterion) {
+    use burn_backend::ops::FloatTensorOps;
+    use burn_backend::{Backend, Distribution, FloatDType};
+    use burn_std::rand::{SeedableRng, StdRng};
+    let mut g = c.benchmark_group("random/bernoulli");
+    g.sample_size(20);
+    let n = 1 << 20;
+    let dev = Default::default();
+    Flex::seed(&dev, 7);
+    g.bench_function("flex", |b| {
+        b.iter(|| {
+            Flex::float_random(
+                [n].into(),
+                Distribution::Bernoulli(0.9),
+                &dev,
+                FloatDType::F32,
+            )
+        });
+    });
+    let mut rng = StdRng::seed_from_u64(7);
+    g.bench_function("burn_std", |b| {
+        b.iter(|| TensorData::random::<f32, _, _>([n], Distribution::Bernoulli(0.9), &mut rng));
+    });
+    g.finish();
+}
+
+criterion_group!(benches, conv_grad, pix2pix, efficientnet, random);
 // The `gazenav` binary's allocator settings, applied before the groups run.
 gazenav_alloc::criterion_main!(benches);

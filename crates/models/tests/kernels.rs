@@ -14,6 +14,8 @@
 //!   composition of tensor operations and an f64 loop;
 //! - vectorised exp and sigmoid (and the sigmoid backward), against f64 references on
 //!   contiguous, transposed and sliced tensors, below and above the parallel threshold;
+//! - the depthwise plane kernels (undilated) against the row kernels they replaced;
+//! - `float_random` against burn-std's `TensorData::random` (the same values from the same seed);
 //! - determinism: every kernel gives bit-identical results on a 1-thread and a 2-thread rayon
 //!   pool.
 
@@ -184,7 +186,8 @@ fn sym(p: usize) -> [(usize, usize); 2] {
 
 /// Depthwise cases: EfficientNet's 3×3 and 5×5 with stride 1 and 2 and "same" padding, an
 /// unpadded odd map, dilation 2 with a channel multiplier of 2, TF-style asymmetric padding,
-/// and one large enough for the parallel path.
+/// and two large enough for the parallel path (the second a late-stage 4×6 map, whose input
+/// gradient stacks the samples' planes per channel).
 fn depthwise_cases() -> Vec<Case> {
     let dw = |x: [usize; 4], m: usize, k: usize, s: usize, padding, d: usize| Case {
         x,
@@ -203,7 +206,40 @@ fn depthwise_cases() -> Vec<Case> {
         dw([2, 3, 8, 8], 1, 3, 2, [(0, 1), (1, 0)], 1),
         dw([4, 32, 17, 23], 1, 5, 1, sym(2), 1),
         dw([5, 24, 16, 21], 1, 3, 2, sym(1), 1),
+        dw([16, 64, 4, 6], 1, 5, 1, sym(2), 1),
     ]
+}
+
+/// The plane kernels (every undilated depthwise case) against the row kernels they replaced
+/// (kept for dilation): the input gradient bit-identical (each element receives the same terms
+/// in the same order, plus `w · 0` from positions no output reads), the weight gradient within
+/// 1e-5 (measured 5.7e-6 on the 4·17·23-product case 5, 1e-6 relative: the planes' dots sum
+/// stacked samples in f32 over 32 lanes, the rows' each row in f32 and the rows in f64).
+#[test]
+fn depthwise_plane_kernels_match_row_kernels() {
+    use burn_flex::ops::conv_backward::depthwise_grads_row_kernel;
+    for (i, case) in depthwise_cases().iter().enumerate() {
+        let (x, w, dy) = case.tensors(300 + i as u64);
+        let o = case.options();
+        let dw = vec_of(Flex::conv2d_weight_backward(
+            x.clone(),
+            w.clone(),
+            dy.clone(),
+            o.clone(),
+        ));
+        let dx = vec_of(Flex::conv2d_x_backward(
+            x.clone(),
+            w.clone(),
+            dy.clone(),
+            o.clone(),
+        ));
+        let (dw_rows, dx_rows) = depthwise_grads_row_kernel(x, w, dy, o).expect("depthwise");
+        let (dw_rows, dx_rows) = (vec_of(dw_rows), vec_of(dx_rows));
+        let d = max_abs_diff(&dw, &dw_rows);
+        println!("depthwise case {i}: dW plane vs rows {d:.2e}");
+        assert!(d < 1e-5, "case {i}: {d}");
+        assert_eq!(dx, dx_rows, "case {i}");
+    }
 }
 
 /// Pointwise cases: odd batch (uneven batch chunks), a 1×1 map, and one large enough for
@@ -227,9 +263,10 @@ fn pointwise_cases() -> Vec<Case> {
     ]
 }
 
-/// Largest differences over all depthwise cases (measured): weight gradient vs generic 6.9e-5
-/// and vs the f64 loop 3.8e-6 — the generic path sums each tap's 4·17·23 products in f32, the
-/// new kernel rows in f64, so it is the closer of the two; input gradient vs generic 7.2e-7
+/// Largest differences over all depthwise cases (measured): weight gradient vs generic 7.2e-5
+/// and vs the f64 loop 5.7e-6 — the generic path sums each tap's 4·17·23 products in f32, the
+/// new kernel stacked planes of at most 8,192 products over 32 f32 lanes and those in f64, so
+/// it is the closer of the two; input gradient vs generic 7.2e-7
 /// (bit-identical except with the channel multiplier, where the taps are summed in another
 /// order) and vs f64 1.4e-6. Asserted against the f64 loop (the true oracle; the new kernels
 /// use no GEMM, so their rounding does not depend on the CPU): < 1e-5; against the generic
@@ -650,6 +687,7 @@ fn kernels_do_not_depend_on_thread_count() {
         let mut out = Vec::new();
         for case in [
             &depthwise_cases()[5],
+            &depthwise_cases()[7],
             &pointwise_cases()[3],
             &dense_cases()[8],
         ] {
@@ -793,4 +831,55 @@ fn vectorised_exp_is_within_2_ulp_of_libm() {
     let (ulp, sub) = exp_ulp_scan();
     println!("exp_f32 vs expf: {ulp} ulp, subnormal |diff| {sub:e}");
     assert!(ulp <= 2 && sub <= 1e-44, "{ulp} ulp, {sub:e}");
+}
+
+/// Flex's `float_random` (its bulk Bernoulli masks and once-built samplers) draws exactly what
+/// burn-std's `TensorData::random` draws from the same seed, and leaves the generator where
+/// burn-std's loop leaves it: every length around the 2,048-word fill block, after a
+/// three-element draw so the 64-bit words straddle ChaCha's blocks unevenly, then a further draw
+/// to compare the generator states. Dropout masks, weight initialisation and every seeded
+/// training run therefore draw the same numbers as with the unpatched flex.
+#[test]
+fn random_draws_match_burn_std() {
+    use burn_backend::{Backend, Distribution, FloatDType};
+    use burn_std::rand::{SeedableRng, StdRng};
+    let dev = Default::default();
+    let draw = |n: usize, d: Distribution, dtype: FloatDType| {
+        let t = Flex::float_random([n].into(), d, &dev, dtype);
+        t.into_data()
+    };
+    let distributions = [
+        Distribution::Bernoulli(0.9),
+        Distribution::Bernoulli(0.0),
+        Distribution::Bernoulli(1.0),
+        Distribution::Default,
+        Distribution::Uniform(-2.0, 3.0),
+        Distribution::Normal(1.0, 0.5),
+    ];
+    for (i, d) in distributions.into_iter().enumerate() {
+        for n in [1usize, 7, 2047, 2048, 2051, 6149] {
+            for dtype in [FloatDType::F32, FloatDType::F64] {
+                let seed = 1000 + i as u64;
+                Flex::seed(&dev, seed);
+                let fast = [
+                    draw(3, Distribution::Default, dtype),
+                    draw(n, d, dtype),
+                    draw(5, Distribution::Default, dtype),
+                ];
+                let mut rng = StdRng::seed_from_u64(seed);
+                let reference = |n: usize, d: Distribution, rng: &mut StdRng| match dtype {
+                    FloatDType::F64 => TensorData::random::<f64, _, _>([n], d, rng),
+                    _ => TensorData::random::<f32, _, _>([n], d, rng),
+                };
+                let slow = [
+                    reference(3, Distribution::Default, &mut rng),
+                    reference(n, d, &mut rng),
+                    reference(5, Distribution::Default, &mut rng),
+                ];
+                for (a, b) in fast.iter().zip(&slow) {
+                    assert_eq!(a.as_bytes(), b.as_bytes(), "{d:?}, n = {n}, {dtype:?}");
+                }
+            }
+        }
+    }
 }
