@@ -2,9 +2,10 @@
 """PyTorch (eager, CPU) twin of gazenav's Gaze2Nav networks, for the speed comparison of
 `crates/train/benches/speed.rs` (docs/models.md, "Speed").
 
-Layer for layer as the Burn code in crates/models (same shapes and parameter counts, which are
-printed so they can be checked against `cargo bench -p gazenav-train --bench speed -- --list`,
-which prints the Burn counts):
+Layer for layer as the Burn code in crates/models (same shapes and parameter counts: the twin
+prints its counts, `GAZENAV_BENCH_PROFILE=1 cargo bench -p gazenav-train --bench speed -- ssm`
+prints Burn's, and `--burn-bench BINARY` runs that bench binary and stops with an error when any
+count differs, so the twin cannot drift from the models unnoticed):
 - EfficientNet: torchvision's own `efficientnet_b0().features` (paper) and torchvision's
   `EfficientNet` class with the small variant's MBConv settings (tiny); the classifier is not
   used (Burn builds none);
@@ -12,7 +13,8 @@ which prints the Burn counts):
   token = Linear(pooled head), patch tokens = Linear(stage map of the current frame);
 - pre-norm Transformer layer with explicit attention weights (q, k, v, o Linear with bias,
   attention dropout 0, residual/FF dropout 0.1, GELU), as gazenav_models::attention;
-- Gaze Predictor, Motion Planner, ViNT, their losses (incl. the KL attention term against a
+- Gaze Predictor (with its history candidate), Motion Planner, ViNT (`vint`: the Motion Planner
+  without its mask stream, as gazenav's ViNT) and the pooled-token ViNT (`vint_pooled`), their losses (incl. the KL attention term against a
   frozen partner), AdamW (PyTorch defaults, lr 1e-4, weight decay 0.01), clip_grad_norm_ 1.0.
 
 Timed (median of several reps after warm-up, 2 threads): one training step per model per preset
@@ -21,7 +23,7 @@ and the deployed control step (batch 1) with the per-frame feature cache, cached
 Prints one JSON object.
 
 Usage: /tmp/tv/bin/python bench/gaze2nav_twin.py [--presets tiny,paper] [--reps N] [--profile]
-       [--only train,control] [--threads 2] [--out F]
+       [--only train,control] [--threads 2] [--out F] [--burn-bench target/release/deps/speed-HASH]
 """
 import argparse
 import json
@@ -29,6 +31,8 @@ import math
 import os
 import platform
 import statistics
+import subprocess
+import sys
 import time
 from collections import deque
 from functools import partial
@@ -224,6 +228,23 @@ def history_features(hm, grid):
     return torch.stack([m, mx, my], 2).reshape(b, t * 3, grid[0] * grid[1]).transpose(1, 2)
 
 
+def history_anchor(hm):
+    """The newest non-empty heatmap's centroid [B, 2] (the image centre if none) and whether there
+    is one [B], as gazenav_models::gaze_predictor::history_anchor."""
+    b, t, h, w = hm.shape
+    mass = hm.sum((2, 3))
+    gx, gy = (torch.arange(w) + 0.5) / w, (torch.arange(h) + 0.5) / h
+    safe = mass.clamp_min(1e-12)
+    cx, cy = (hm * gx).sum((2, 3)) / safe, (hm * gy[:, None]).sum((2, 3)) / safe
+    present = mass > 1e-6
+    point, valid = torch.full((b, 2), 0.5), torch.zeros(b)
+    for j in range(t):
+        here = present[:, j]
+        point = torch.where(here[:, None], torch.stack([cx[:, j], cy[:, j]], 1), point)
+        valid = torch.where(here, torch.ones(b), valid)
+    return point, valid
+
+
 class GazePredictor(nn.Module):
     def __init__(self, p):
         super().__init__()
@@ -232,6 +253,7 @@ class GazePredictor(nn.Module):
         self.readout_visual, self.readout_gaze = token(p.d), token(p.d)
         self.visual, self.gaze = Encoder(p), Encoder(p)
         self.head = Mlp([3 * p.d + 3 * PAST + 1, p.d, 3])
+        self.history_head = Mlp([2 * p.d, p.d, 3])
         self.register_buffer("pos_v", sinusoidal(PAST + 1 + p.patches, p.d), persistent=False)
         self.register_buffer("pos_g", sinusoidal(PAST, p.d), persistent=False)
         gh, gw = p.grid
@@ -242,7 +264,7 @@ class GazePredictor(nn.Module):
     def coverage(self, masks):
         return grid_pool(masks, self.p.grid, True).flatten(1)  # [B, h·w]
 
-    def from_tokens(self, glob, patches, gaze_tokens, history, people):
+    def from_tokens(self, glob, patches, gaze_tokens, history, anchor, people):
         b, steps, d = glob.shape
         n = patches.shape[1]
         vis = torch.cat([glob, patches], 1) + self.pos_v
@@ -250,26 +272,37 @@ class GazePredictor(nn.Module):
         att = attention_map(w, 0, 1 + steps, n)
         g = gaze_tokens + self.pos_g
         go, _ = self.gaze(torch.cat([self.readout_gaze.expand(b, 1, d), g], 1))
+        rv, rg = vo[:, 0], go[:, 0]
+        hist = self.history_head(torch.cat([rv, rg], 1))  # the history candidate's score, offset
         hp = vo[:, 1 + steps:1 + steps + n]
-        x = torch.cat([hp, vo[:, :1].expand(b, n, d), go[:, :1].expand(b, n, d), history, people[..., None]], 2)
+        x = torch.cat([hp, rv[:, None].expand(b, n, d), rg[:, None].expand(b, n, d), history, people[..., None]], 2)
         out = self.head(x.reshape(b * n, -1)).reshape(b, n, 3)
-        score = torch.softmax(out[..., 0], 1)
+        point, valid = anchor
+        scores = torch.cat([out[..., 0], hist[:, :1] + (valid[:, None] - 1.0) * 1e4], 1)
+        score = torch.softmax(scores, 1)  # n patch candidates and the history candidate
         points = self.centres + 0.5 * torch.tanh(out[..., 1:]) * self.size
-        return (points * score[..., None]).sum(1), att
+        hist_point = point + 0.5 * torch.tanh(hist[:, 1:3]) * self.size
+        points = torch.cat([points, hist_point[:, None]], 1)
+        return (points * score[..., None]).sum(1).clamp(0.0, 1.0), att
 
     def forward(self, fb, heatmaps, people):
         g, pt = self.frames(*fb)
-        return self.from_tokens(g, pt, self.heatmaps(heatmaps), history_features(heatmaps, self.p.grid), self.coverage(people))
+        return self.from_tokens(g, pt, self.heatmaps(heatmaps), history_features(heatmaps, self.p.grid),
+                                history_anchor(heatmaps), self.coverage(people))
 
 
 class MotionPlanner(nn.Module):
-    def __init__(self, p):
+    """gazenav_models::planner::MotionPlanner; without its mask stream (masks=False) it is
+    gazenav's ViNT (`vint`: the same tokens, Transformer and decoder)."""
+
+    def __init__(self, p, masks=True):
         super().__init__()
         self.p = p
-        self.frames, self.masks = FrameTokenizer(p, 3), FrameTokenizer(p, 1)
-        self.modality = nn.Parameter(torch.randn(2, p.d) * 0.02)
+        self.frames = FrameTokenizer(p, 3)
+        self.masks = FrameTokenizer(p, 1) if masks else None
+        self.modality = nn.Parameter(torch.randn(2 if masks else 1, p.d) * 0.02)
         self.readout = token(p.d)
-        self.saliency_tag = token(p.d)
+        self.saliency_tag = token(p.d) if masks else None
         self.encoder = Encoder(p)
         self.head = Mlp([(PAST + 2) * p.d, 256, 128, 64, 32, 2 * FUTURE])
         self.register_buffer("pos", sinusoidal(PAST + 1 + p.patches, p.d), persistent=False)
@@ -277,23 +310,31 @@ class MotionPlanner(nn.Module):
     def coverage(self, masks):
         return grid_pool(masks, self.p.grid, True).flatten(1)  # [B, h·w]
 
-    def from_tokens(self, fg, fp, mg, mp, coverage):
+    def from_tokens(self, fg, fp, mg=None, mp=None, coverage=None):
         b, steps, d = fg.shape
-        fp = fp + coverage[..., None] * self.saliency_tag
-        ft = torch.cat([fg, fp], 1) + self.pos + self.modality[0]
-        mt = torch.cat([mg, mp], 1) + self.pos + self.modality[1]
-        out, w = self.encoder(torch.cat([self.readout.expand(b, 1, d), ft, mt], 1))
+        seq = [self.readout.expand(b, 1, d)]
+        if self.masks is None:
+            seq.append(torch.cat([fg, fp], 1) + self.pos + self.modality[0])
+        else:
+            fp = fp + coverage[..., None] * self.saliency_tag
+            seq.append(torch.cat([fg, fp], 1) + self.pos + self.modality[0])
+            seq.append(torch.cat([mg, mp], 1) + self.pos + self.modality[1])
+        out, w = self.encoder(torch.cat(seq, 1))
         att = attention_map(w, 0, 1 + steps, fp.shape[1])
         return self.head(out[:, :1 + steps].flatten(1)).reshape(b, FUTURE, 2).cumsum(1), att
 
-    def forward(self, fb, mb):
+    def forward(self, fb, mb=None):
         fg, fp = self.frames(*fb)
+        if self.masks is None:
+            return self.from_tokens(fg, fp)
         mg, mp = self.masks(*mb)
         images, index, batch, steps = mb
         return self.from_tokens(fg, fp, mg, mp, self.coverage(images[index.view(batch, steps)[:, -1]]))
 
 
 class Vint(nn.Module):
+    """gazenav_models::vint::Vint (`vint_pooled`): one pooled token per frame, as visualnav-transformer."""
+
     def __init__(self, p):
         super().__init__()
         self.frames, self.encoder = FrameTokenizer(p, 3), Encoder(p)
@@ -358,12 +399,16 @@ def median_time(fn, reps, warmup):
 
 def train_benches(p, reps, profile):
     b = synthetic_batch()
-    gp, mp, vint = GazePredictor(p), MotionPlanner(p), Vint(p)
-    counts = {"gaze_predictor": count(gp), "motion_planner": count(mp), "vint": count(vint)}
+    gp, mp, vint, vint_pooled = GazePredictor(p), MotionPlanner(p), MotionPlanner(p, masks=False), Vint(p)
+    counts = {"gaze_predictor": count(gp), "motion_planner": count(mp), "vint": count(vint),
+              "vint_pooled": count(vint_pooled)}
     partner_g, partner_m = frozen(GazePredictor(p)), frozen(MotionPlanner(p))
 
     def vint_loss():
-        return planner_loss(vint(b["frames"]), b["waypoints"], None, 0.0)
+        return planner_loss(vint(b["frames"])[0], b["waypoints"], None, 0.0)
+
+    def vint_pooled_loss():
+        return planner_loss(vint_pooled(b["frames"]), b["waypoints"], None, 0.0)
 
     def planner_loss_fn():
         wp, a_act = mp(b["frames"], b["masks"])
@@ -378,7 +423,9 @@ def train_benches(p, reps, profile):
         return gaze_loss(g_hat, b["gaze"], b["valid"], (a_act, a_gaze), ALPHA)
 
     out, prof = {}, {}
-    for name, model, loss_fn in [("vint", vint, vint_loss), ("planner_beta", mp, planner_loss_fn), ("gaze_alpha", gp, gaze_loss_fn)]:
+    setups = [("vint_pooled", vint_pooled, vint_pooled_loss), ("vint", vint, vint_loss), ("planner_beta", mp, planner_loss_fn),
+              ("gaze_alpha", gp, gaze_loss_fn)]
+    for name, model, loss_fn in setups:
         model.train()
         opt = torch.optim.AdamW(model.parameters(), lr=1e-4)  # betas (0.9, 0.999), eps 1e-8, wd 0.01
         parts = {"forward": [], "backward": [], "clip": [], "optim": []}
@@ -490,7 +537,14 @@ class Pipeline:
 
     def gaze_token(self, g):
         hm = torch.from_numpy(heatmap(g))[None, None]
-        return self.gp.heatmaps(hm), history_features(hm, self.gp.p.grid)
+        point, valid = history_anchor(hm)  # the centroid as history_anchor takes it: cached = uncached
+        return self.gp.heatmaps(hm), history_features(hm, self.gp.p.grid), point if valid[0] > 0.5 else None
+
+    def anchor(self):
+        newest = next((t[2] for t in reversed(self.gaze_tok) if t[2] is not None), None)
+        if newest is None:
+            return torch.full((1, 2), 0.5), torch.zeros(1)
+        return newest, torch.ones(1)
 
     @staticmethod
     def one(tok, img):
@@ -507,7 +561,8 @@ class Pipeline:
         if full:
             glob = torch.cat([s[0] for s in list(self.tok)[-PAST:]] + [gf], 1)
             people = self.gp.coverage(people_mask(instances))
-            g, _ = self.gp.from_tokens(glob, gpt, torch.cat([t[0] for t in self.gaze_tok], 1), torch.cat([t[1] for t in self.gaze_tok], 2), people)
+            g, _ = self.gp.from_tokens(glob, gpt, torch.cat([t[0] for t in self.gaze_tok], 1), torch.cat([t[1] for t in self.gaze_tok], 2),
+                                       self.anchor(), people)
             gaze = g[0].tolist()
         ids, mask = self.matcher.step(self.t, instances, gaze)
         pf, ppt = self.one(self.mp.frames, frame)
@@ -572,6 +627,31 @@ def control_benches(p, reps):
     return out
 
 
+def check_params(binary, presets):
+    """Stops unless every model's parameter count equals Burn's (the bench's profile line
+    `params PRESET: name count name count …`)."""
+    env = dict(os.environ, GAZENAV_BENCH_PROFILE="1")
+    out = subprocess.run([binary, "--bench", "ssm"], env=env, capture_output=True, text=True, check=True).stdout
+    burn = {}
+    for line in out.splitlines():
+        if line.startswith("params "):
+            head, rest = line[len("params "):].split(":", 1)
+            words = rest.split()
+            burn[head] = {k: int(v) for k, v in zip(words[::2], words[1::2])}
+    bad = []
+    for name in presets:
+        p = Preset(name)
+        ours = {"gaze_predictor": count(GazePredictor(p)), "motion_planner": count(MotionPlanner(p)),
+                "vint": count(MotionPlanner(p, masks=False)), "vint_pooled": count(Vint(p))}
+        if name not in burn:
+            bad.append(f"{name}: no 'params {name}:' line from {binary}")
+            continue
+        bad += [f"{name}/{k}: twin {v}, Burn {burn[name].get(k)}" for k, v in ours.items() if burn[name].get(k) != v]
+    if bad:
+        raise SystemExit("parameter counts differ from Burn's:\n  " + "\n  ".join(bad))
+    print(f"parameter counts equal Burn's ({', '.join(presets)})", file=sys.stderr)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--presets", default="tiny,paper")
@@ -580,7 +660,10 @@ def main():
     ap.add_argument("--only", default="train,control")
     ap.add_argument("--threads", type=int, default=2, help="torch threads (2: the 2-core machines)")
     ap.add_argument("--out")
+    ap.add_argument("--burn-bench", help="Burn's speed bench binary: check the parameter counts first")
     a = ap.parse_args()
+    if a.burn_bench:
+        check_params(a.burn_bench, a.presets.split(","))
     torch.set_num_threads(a.threads)
     torch.manual_seed(0)
     res = {"torch": torch.__version__, "torchvision": torchvision.__version__, "python": platform.python_version(),

@@ -16,6 +16,8 @@
 //!   contiguous, transposed and sliced tensors, below and above the parallel threshold;
 //! - the depthwise plane kernels (undilated) against the row kernels they replaced;
 //! - `float_random` against burn-std's `TensorData::random` (the same values from the same seed);
+//! - element-wise unary, binary (broadcast, strided, closure) and scalar ops split over rayon,
+//!   bit for bit against serial loops;
 //! - determinism: every kernel gives bit-identical results on a 1-thread and a 2-thread rayon
 //!   pool.
 
@@ -708,6 +710,7 @@ fn kernels_do_not_depend_on_thread_count() {
         let t = tensor(&[300_000], 9);
         out.push(vec_of(Flex::float_exp(t.clone())));
         out.push(vec_of(Flex::sigmoid(t)));
+        out.extend(elementwise_cases().into_iter().map(|(_, got, _)| got));
         out
     };
     let pool = |n| {
@@ -881,5 +884,120 @@ fn random_draws_match_burn_std() {
                 }
             }
         }
+    }
+}
+
+/// Element-wise results of the ops whose loops flex now splits over rayon from 64 Ki elements
+/// (`docs/upstream.md`, entry 12): every case is large enough to take the parallel path, and
+/// each is compared bit for bit with the same arithmetic done serially here (or, for GELU, by
+/// flex itself on pieces too small to be split). Cases: a dense operand times a per-channel
+/// broadcast (the zip nest in place, many runs), the same with the dense operand shared (the
+/// allocating nest), a transposed operand (general strides), one long run against a broadcast
+/// scalar, a closure op on contiguous operands (GELU backward), scalar ops in place and
+/// allocating, and GELU forward.
+fn elementwise_cases() -> Vec<(&'static str, Vec<f32>, Vec<f32>)> {
+    // A fresh (uniquely owned) tensor, so flex may write into it; `.clone()` of one kept alive
+    // is a shared operand, which sends flex to its allocating paths.
+    let t = |v: &[f32], shape: &[usize]| {
+        FlexTensor::from_data(TensorData::new(v.to_vec(), shape.to_vec()))
+    };
+    let mut cases = Vec::new();
+    let (b, c, hw) = (8usize, 96usize, 32 * 43);
+    let x = values(b * c * hw, 21);
+    let s = values(c, 22);
+    let (xs, ss) = ([b, c, 32, 43], [1, c, 1, 1]);
+    let want: Vec<f32> = x
+        .iter()
+        .enumerate()
+        .map(|(i, &v)| v * s[(i / hw) % c])
+        .collect();
+    cases.push((
+        "mul, per-channel broadcast, in place",
+        vec_of(Flex::float_mul(t(&x, &xs), t(&s, &ss))),
+        want.clone(),
+    ));
+    let shared = t(&x, &xs);
+    let got = vec_of(Flex::float_mul(shared.clone(), t(&s, &ss)));
+    drop(shared);
+    cases.push(("mul, per-channel broadcast, allocating", got, want));
+
+    let (m, n) = (600usize, 700usize);
+    let a = values(m * n, 23);
+    let bt = values(m * n, 24);
+    let at = Flex::float_swap_dims(t(&a, &[m, n]), 0, 1); // [n, m], strides (1, n)
+    let want: Vec<f32> = (0..n * m)
+        .map(|i| {
+            let (r, col) = (i / m, i % m);
+            a[col * n + r] - bt[i]
+        })
+        .collect();
+    let shared = t(&bt, &[n, m]);
+    let got = vec_of(Flex::float_sub(at, shared.clone()));
+    drop(shared);
+    cases.push(("sub, transposed lhs, allocating", got, want));
+
+    let long = values(300_000, 25);
+    let ls = [300_000usize];
+    let want: Vec<f32> = long.iter().map(|&v| v / 0.75).collect();
+    cases.push((
+        "div, broadcast scalar rhs over one run, in place",
+        vec_of(Flex::float_div(t(&long, &ls), t(&[0.75], &[1]))),
+        want,
+    ));
+    let want: Vec<f32> = long.iter().map(|&v| 0.75 / v).collect();
+    let shared = t(&long, &ls);
+    let got = vec_of(Flex::float_div(t(&[0.75], &[1]), shared.clone()));
+    drop(shared);
+    cases.push((
+        "div, broadcast scalar lhs over one run, allocating",
+        got,
+        want,
+    ));
+    let one_and_half = || burn_backend::Scalar::Float(1.5);
+    let want: Vec<f32> = long.iter().map(|&v| v * 1.5).collect();
+    let shared = t(&long, &ls);
+    let got = vec_of(Flex::float_mul_scalar(shared.clone(), one_and_half()));
+    drop(shared);
+    cases.push(("mul_scalar, allocating", got, want.clone()));
+    cases.push((
+        "mul_scalar, in place",
+        vec_of(Flex::float_mul_scalar(t(&long, &ls), one_and_half())),
+        want,
+    ));
+
+    // GELU: flex on 1,000-element pieces (below the split) is the serial reference.
+    let g = values(300_000, 26);
+    let pieces = |f: &dyn Fn(FlexTensor, FlexTensor) -> FlexTensor| -> Vec<f32> {
+        long.chunks(1000)
+            .zip(g.chunks(1000))
+            .flat_map(|(x, g)| vec_of(f(t(x, &[x.len()]), t(g, &[g.len()]))))
+            .collect()
+    };
+    cases.push((
+        "gelu",
+        vec_of(Flex::gelu(t(&long, &ls))),
+        pieces(&|x, _| Flex::gelu(x)),
+    ));
+    cases.push((
+        "gelu_backward",
+        vec_of(Flex::gelu_backward(t(&long, &ls), t(&g, &ls))),
+        pieces(&|x, g| Flex::gelu_backward(x, g)),
+    ));
+    cases
+}
+
+#[test]
+fn parallel_elementwise_ops_match_serial_loops() {
+    for (name, got, want) in elementwise_cases() {
+        assert_eq!(got.len(), want.len(), "{name}: length");
+        let differ = got
+            .iter()
+            .zip(&want)
+            .filter(|(a, b)| a.to_bits() != b.to_bits())
+            .count();
+        assert_eq!(
+            differ, 0,
+            "{name}: {differ} elements differ from the serial loop"
+        );
     }
 }

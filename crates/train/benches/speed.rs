@@ -82,13 +82,36 @@ fn synthetic_batch(p: &ModelPreset, dev: &Device) -> Batch {
     }
 }
 
-/// Split of one step (ms).
+/// Split of one step (ms), each part with the CPU time all the process's threads spent in it.
 #[derive(Default, Clone, Copy)]
 struct Split {
     forward: f64,
     backward: f64,
     clip: f64,
     optim: f64,
+    /// CPU ms per part (forward, backward, clip, optimiser); NaN where unavailable.
+    cpu: [f64; 4],
+}
+
+/// CPU time (ms) of every live thread of this process: the sum of the first field of
+/// `/proc/self/task/*/schedstat` (ns on CPU). Why not `getrusage`: that needs `unsafe` libc calls
+/// and has 1–10 ms resolution; schedstat is exact to the ns and the rayon workers live as long as
+/// the process. NaN off Linux.
+fn process_cpu_ms() -> f64 {
+    let Ok(tasks) = std::fs::read_dir("/proc/self/task") else {
+        return f64::NAN;
+    };
+    let mut ns = 0u64;
+    for t in tasks.flatten() {
+        if let Ok(s) = std::fs::read_to_string(t.path().join("schedstat")) {
+            ns += s
+                .split_whitespace()
+                .next()
+                .and_then(|v| v.parse::<u64>().ok())
+                .unwrap_or(0);
+        }
+    }
+    ns as f64 / 1e6
 }
 
 /// A model under training with its optimiser, stepping on one batch as the engine's `fit` does.
@@ -115,34 +138,46 @@ impl<T: WindowTask> Trainee<T> {
     }
 
     fn step(&mut self) -> Split {
+        self.step_measured(false)
+    }
+
+    /// One step; with `cpu`, the process's CPU time per part too (a few `/proc` reads per part,
+    /// so the timed criterion loop does not ask for it).
+    fn step_measured(&mut self, cpu: bool) -> Split {
+        let cpu_now = || if cpu { process_cpu_ms() } else { f64::NAN };
         let model = self.model.take().expect("model");
-        let t0 = Instant::now();
+        let (t0, c0) = (Instant::now(), cpu_now());
         let parts = self.task.loss(&model, &self.batch);
         let (l, _tk) = (scalar(&parts.total), scalar(&parts.task));
         assert!(l.is_finite());
-        let t1 = Instant::now();
+        let (t1, c1) = (Instant::now(), cpu_now());
         let grads = GradientsParams::from_grads(parts.total.backward(), &model);
-        let t2 = Instant::now();
+        let (t2, c2) = (Instant::now(), cpu_now());
         let (grads, _) = clip_grad_norm(&model, grads, 1.0);
-        let t3 = Instant::now();
+        let (t3, c3) = (Instant::now(), cpu_now());
         self.model = Some(self.optim.step(1e-4, model, grads));
-        let t4 = Instant::now();
+        let (t4, c4) = (Instant::now(), cpu_now());
         let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
         Split {
             forward: ms(t0, t1),
             backward: ms(t1, t2),
             clip: ms(t2, t3),
             optim: ms(t3, t4),
+            cpu: [c1 - c0, c2 - c1, c3 - c2, c4 - c3],
         }
     }
 }
 
 trait Stepper {
     fn step(&mut self) -> Split;
+    fn step_measured(&mut self, cpu: bool) -> Split;
 }
 impl<T: WindowTask> Stepper for Trainee<T> {
     fn step(&mut self) -> Split {
         Trainee::step(self)
+    }
+    fn step_measured(&mut self, cpu: bool) -> Split {
+        Trainee::step_measured(self, cpu)
     }
 }
 
@@ -227,18 +262,32 @@ fn profile() {
                 continue;
             }
             t.step();
-            let mut s: Vec<Split> = (0..3).map(|_| t.step()).collect();
-            let med = |f: fn(&Split) -> f64, s: &mut Vec<Split>| {
+            let s: Vec<Split> = (0..3).map(|_| t.step_measured(true)).collect();
+            let med = |f: fn(&Split) -> f64, s: &[Split]| {
                 let mut v: Vec<f64> = s.iter().map(f).collect();
                 v.sort_by(f64::total_cmp);
                 v[v.len() / 2]
             };
+            // CPU utilisation (100 % = one core busy) over the three steps, per part and whole.
+            let walls = |x: &Split| [x.forward, x.backward, x.clip, x.optim];
+            let util = |i: Option<usize>| {
+                let pick = |v: [f64; 4]| i.map_or(v.iter().sum(), |i| v[i]);
+                let cpu: f64 = s.iter().map(|x| pick(x.cpu)).sum();
+                let wall: f64 = s.iter().map(|x| pick(walls(x))).sum();
+                100.0 * cpu / wall
+            };
             println!(
-                "profile {id}: forward {:.1} ms, backward {:.1} ms, clip {:.1} ms, optim {:.1} ms",
-                med(|x| x.forward, &mut s),
-                med(|x| x.backward, &mut s),
-                med(|x| x.clip, &mut s),
-                med(|x| x.optim, &mut s)
+                "profile {id}: forward {:.1} ms ({:.0} % CPU), backward {:.1} ms ({:.0} %), \
+                 clip {:.1} ms ({:.0} %), optim {:.1} ms ({:.0} %); step {:.0} % CPU",
+                med(|x| x.forward, &s),
+                util(Some(0)),
+                med(|x| x.backward, &s),
+                util(Some(1)),
+                med(|x| x.clip, &s),
+                util(Some(2)),
+                med(|x| x.optim, &s),
+                util(Some(3)),
+                util(None)
             );
         }
     }
